@@ -16,6 +16,5 @@ setup(
     maintainer_email='pgde@example.org',
     description='Voxel body grids shared by the PGDE packages.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={'console_scripts': []},
 )

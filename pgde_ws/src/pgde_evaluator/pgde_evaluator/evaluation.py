@@ -1,0 +1,165 @@
+"""One entry point for the fitness of a body: :func:`evaluate_body`.
+
+Modes (``EVALUATION_MODES``):
+
+- ``'ppo'`` - the paper's evaluation and the default: stable-baselines3 PPO trains
+  a controller for the body within a budget of environment steps, and the
+  fitness is the mean return of the trained policy on separate, seeded
+  evaluation episodes (:mod:`pgde_evaluator.ppo`).
+- ``'open_loop'`` - a cheap evaluation for tests and quick runs: an open-loop
+  periodic controller (one sine wave, per-actuator phases from a travelling
+  wave) whose period and phases are fitted by a few dozen rollouts
+  (:mod:`pgde_evaluator.open_loop`).  It is a real evaluation of the body (it
+  ranks bodies by how well they can move) but not the paper's, so it is never
+  the default.
+
+Both modes are deterministic in (body, task, mode, steps, seed).  This module
+imports no rclpy and no torch (PPO and sb3 are imported only when asked for).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import gymnasium
+import numpy as np
+
+from pgde_core import check_valid
+
+EVALUATION_MODES = ('ppo', 'open_loop')
+DEFAULT_MODE = 'ppo'
+DEFAULT_TASK = 'pgde/Walker-v0'
+# Default budget in environment steps per mode.  ppo: the paper-scale budget of
+# this project (EvoGym's example trains 1e6 steps; 50k is what fits ~20 s here).
+# open_loop: enough fitting rollouts for a stable ranking at ~1-3 s on Walker.
+DEFAULT_STEPS = {'ppo': 50_000, 'open_loop': 12_000}
+# Largest budget accepted (100x EvoGym's 1e6): guards against a typo or a hostile goal.
+MAX_STEPS = 100_000_000
+
+ProgressFn = Callable[[int, int, float], None]
+CancelFn = Callable[[], bool]
+
+
+class Cancelled(Exception):
+    """The evaluation was stopped because ``should_cancel`` returned True."""
+
+
+@dataclass(frozen=True)
+class EvaluationOutcome:
+    fitness: float        # mean return of the fitted controller on the evaluation episodes
+    env_steps: int        # every environment step simulated (fitting/training and evaluation)
+    wall_time_s: float    # wall-clock seconds of the whole evaluation
+    sim_time_s: float     # seconds spent inside env.reset/env.step (the simulator)
+    learn_time_s: float   # the rest: policy inference, PPO updates, search bookkeeping
+    # The fitted controller (reset(), __call__(obs) -> action), for rendering; not part of equality.
+    controller: Optional[object] = field(default=None, compare=False, repr=False)
+
+
+class SimClock:
+    """Time and steps spent in the simulator, summed over every env of one evaluation."""
+
+    def __init__(self):
+        self.seconds = 0.0
+        self.steps = 0
+
+
+class TimedEnv(gymnasium.Wrapper):
+    """Adds the time spent in reset/step, and the number of steps, to a :class:`SimClock`."""
+
+    def __init__(self, env, clock: SimClock):
+        super().__init__(env)
+        self.clock = clock
+
+    def reset(self, **kwargs):
+        t0 = time.perf_counter()
+        out = self.env.reset(**kwargs)
+        self.clock.seconds += time.perf_counter() - t0
+        return out
+
+    def step(self, action):
+        t0 = time.perf_counter()
+        out = self.env.step(action)
+        self.clock.seconds += time.perf_counter() - t0
+        self.clock.steps += 1
+        return out
+
+
+def task_ids() -> tuple:
+    import pgde_evaluator.tasks as tasks  # registers the pgde/* ids with gymnasium
+    return tuple(tasks.TASK_IDS)
+
+
+def check_task(task: str) -> str:
+    known = task_ids()
+    if task not in known:
+        raise ValueError(f'unknown task {task!r}; known tasks: {", ".join(known)}')
+    return task
+
+
+def make_env(body: np.ndarray, task: str, clock: SimClock) -> TimedEnv:
+    """The task's env for ``body``, timed into ``clock``."""
+    return TimedEnv(gymnasium.make(check_task(task), body=body), clock)
+
+
+def seed32(seed: int, offset: int = 0) -> int:
+    """A 32-bit seed (numpy and sb3 need one) from any integer seed plus an offset."""
+    return (int(seed) + offset) % 2**32
+
+
+def check_request(body, task: str, mode: str, steps: int) -> np.ndarray:
+    """Validate an evaluation request; returns the body as a uint8 grid or raises naming the reason."""
+    body = check_valid(body)  # InvalidBodyError (a ValueError) naming what is wrong
+    if mode not in EVALUATION_MODES:
+        raise ValueError(f'unknown evaluation mode {mode!r}; modes: {", ".join(EVALUATION_MODES)}')
+    check_task(task)
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)):
+        raise ValueError(f'steps must be an integer, got {steps!r}')
+    if not 0 < steps <= MAX_STEPS:
+        raise ValueError(f'steps must be in 1..{MAX_STEPS}, got {steps}')
+    return body
+
+
+def evaluate_body(body, task: str = DEFAULT_TASK, mode: str = DEFAULT_MODE, steps: Optional[int] = None,
+                  seed: int = 0, progress: Optional[ProgressFn] = None,
+                  should_cancel: Optional[CancelFn] = None) -> EvaluationOutcome:
+    """Fitness of ``body`` on ``task``: fit a controller with ``mode`` in ``steps`` env steps.
+
+    ``steps`` None means ``DEFAULT_STEPS[mode]``.  ``progress(steps_done, total,
+    mean_return)`` is called as fitting goes on; ``should_cancel()`` is polled and
+    :class:`Cancelled` raised when it returns True.  Raises
+    ``pgde_core.InvalidBodyError`` for a bad body and ``ValueError`` for an unknown
+    task or mode or a non-positive budget.
+    """
+    if steps is None and mode in DEFAULT_STEPS:
+        steps = DEFAULT_STEPS[mode]
+    body = check_request(body, task, mode, steps)
+    t0 = time.perf_counter()
+    clock = SimClock()
+    if mode == 'ppo':
+        from . import ppo
+        fitness, controller = ppo.train_and_evaluate(body, task, int(steps), int(seed), clock, progress,
+                                                     should_cancel)
+    else:
+        from . import open_loop
+        fitness, controller = open_loop.fit_and_evaluate(body, task, int(steps), int(seed), clock, progress,
+                                                         should_cancel)
+    wall = time.perf_counter() - t0
+    return EvaluationOutcome(fitness=float(fitness), env_steps=clock.steps, wall_time_s=wall,
+                             sim_time_s=clock.seconds, learn_time_s=max(0.0, wall - clock.seconds),
+                             controller=controller)
+
+
+def rollout(env, controller, seed: int, should_cancel: Optional[CancelFn] = None) -> float:
+    """Return of one episode of ``controller`` on ``env`` reset with ``seed``."""
+    obs, _ = env.reset(seed=seed)
+    controller.reset()
+    total, done = 0.0, False
+    while not done:
+        if should_cancel is not None and should_cancel():
+            raise Cancelled('evaluation cancelled')
+        obs, reward, terminated, truncated, _ = env.step(controller(obs))
+        total += float(reward)
+        done = terminated or truncated
+    return total

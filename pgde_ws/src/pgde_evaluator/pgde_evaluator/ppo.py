@@ -1,0 +1,112 @@
+"""PPO evaluation of a body (the paper's fitness): train, then score the trained policy.
+
+A stable-baselines3 PPO controller is trained for one body on one task within a
+budget of environment steps; the fitness is the mean return of the trained
+policy on ``N_EVAL_EPISODES`` separate evaluation episodes, reset with seeds
+derived from the evaluation seed.  Everything runs in this process on the CPU
+with one torch thread (one evaluation per core; run more evaluators for more
+cores).  Hyper-parameters and where each comes from: ``PPO_KWARGS`` below and
+docs/dev/pgde_evaluator-ppo.md.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from gymnasium.wrappers import RescaleAction
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from .evaluation import Cancelled, make_env, rollout, seed32
+
+# Parallel envs stepped in-process (DummyVecEnv): EvoGym 1.0's PPO used 4.
+N_ENVS = 4
+PPO_KWARGS = dict(
+    learning_rate=2.5e-4,  # EvoGym example (2.0 and 1.0); constant, since 50k steps leave no room to decay
+    n_steps=128,           # per env, EvoGym example; x N_ENVS = 512 steps per update as in EvoGym 1.0
+    batch_size=128,        # EvoGym 1.0 (4 minibatches of 512); EvoGym 2.0's 4 costs ~30x more updates
+    n_epochs=4,            # EvoGym example
+    gamma=0.99,            # EvoGym example
+    gae_lambda=0.95,       # EvoGym example
+    clip_range=0.1,        # EvoGym example
+    ent_coef=0.01,         # EvoGym example
+    vf_coef=0.5,           # EvoGym example
+    max_grad_norm=0.5,     # EvoGym example
+    # EvoGym example: sb3 MlpPolicy, separate 64-64 tanh actor and critic.
+    policy_kwargs=dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=torch.nn.Tanh),
+)
+# Fitness episodes.  The tasks' physics is deterministic, so with the deterministic
+# policy episodes differ only where a task draws from its reset seed (e.g.
+# BidirectionalWalker's goals); 2 episodes keep that honest at 2-4 % of the budget.
+N_EVAL_EPISODES = 2
+# Seeds of the evaluation episodes: seed + EVAL_SEED_OFFSET + i, apart from the training envs' seed + i.
+EVAL_SEED_OFFSET = 1_000_003
+# Fitness uses the policy's mean action (see docs/dev/pgde_evaluator-ppo.md for why).
+DETERMINISTIC_EVAL = True
+
+
+class PPOController:
+    """The trained policy as a controller of the task's env: obs -> action in the task's action box."""
+
+    def __init__(self, model: PPO, low: np.ndarray, high: np.ndarray, deterministic: bool = DETERMINISTIC_EVAL):
+        self.model, self.low, self.high, self.deterministic = model, low, high, deterministic
+
+    def reset(self):
+        pass
+
+    def __call__(self, obs):
+        a, _ = self.model.predict(obs, deterministic=self.deterministic)
+        # The policy acts in [-1, 1] (RescaleAction in training); map back to the task's box.
+        return self.low + (np.clip(a, -1.0, 1.0) + 1.0) * 0.5 * (self.high - self.low)
+
+
+class _Hooks(BaseCallback):
+    """Progress after each rollout; cancel checked at every env step."""
+
+    def __init__(self, total, progress, should_cancel):
+        super().__init__()
+        self.total, self.progress, self.should_cancel = total, progress, should_cancel
+        self.cancelled = False
+
+    def _on_step(self) -> bool:
+        if self.should_cancel is not None and self.should_cancel():
+            self.cancelled = True
+            return False
+        return True
+
+    def _on_rollout_end(self) -> None:
+        if self.progress is not None:
+            latest = list(self.model.ep_info_buffer)[-N_ENVS:]  # the latest finished training episodes
+            mean = float(np.mean([e['r'] for e in latest])) if latest else float('nan')
+            self.progress(min(self.num_timesteps, self.total), self.total, mean)
+
+
+def train_and_evaluate(body, task, steps, seed, clock, progress=None, should_cancel=None):
+    """Train PPO for ``steps`` env steps (rounded up to whole rollouts of N_ENVS * n_steps), then score it.
+
+    Returns (fitness, controller).  Raises Cancelled when ``should_cancel`` says so.
+    """
+    torch.set_num_threads(1)
+
+    def train_env():
+        # The policy's Gaussian starts at mean 0: rescaling the task's [0.6, 1.6] box to [-1, 1]
+        # centres it instead of clipping most early actions to 0.6 (EvoGym acts in the raw box).
+        return Monitor(RescaleAction(make_env(body, task, clock), -1.0, 1.0))
+
+    envs = DummyVecEnv([train_env for _ in range(N_ENVS)])
+    model = PPO('MlpPolicy', envs, seed=seed32(seed), device='cpu', verbose=0, **PPO_KWARGS)
+    hooks = _Hooks(steps, progress, should_cancel)
+    model.learn(total_timesteps=steps, callback=hooks)
+    envs.close()
+    if hooks.cancelled:
+        raise Cancelled(f'PPO training cancelled after {model.num_timesteps} of {steps} steps')
+
+    env = make_env(body, task, clock)
+    controller = PPOController(model, env.action_space.low, env.action_space.high)
+    torch.manual_seed(seed32(seed, EVAL_SEED_OFFSET))  # only used by a stochastic policy
+    returns = [rollout(env, controller, seed32(seed, EVAL_SEED_OFFSET + i), should_cancel)
+               for i in range(N_EVAL_EPISODES)]
+    env.close()
+    return float(np.mean(returns)), controller
