@@ -1,0 +1,61 @@
+"""Fixtures for cross-package tests: an rclpy node spinning in a thread, and child processes
+(ROS nodes) that are always stopped, by pid, when the test ends."""
+
+import sys
+import threading
+import uuid
+from pathlib import Path
+
+import pytest
+
+from pgde_core.processes import NodeProcess, clean_shm, ros_env
+
+TESTS_DIR = Path(__file__).parent
+
+
+@pytest.fixture
+def ros_node():
+    """A test node in its own context, spun by a thread; shut down and joined afterwards."""
+    import rclpy
+    from rclpy.executors import MultiThreadedExecutor
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node(f'test_{uuid.uuid4().hex[:8]}', context=context)
+    executor = MultiThreadedExecutor(context=context)
+    executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    try:
+        yield node
+    finally:
+        executor.shutdown()
+        thread.join(10)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.fixture
+def processes(tmp_path):
+    """Start child processes with ``processes.start(argv, name)``; all are stopped at the end."""
+
+    class Group:
+        def __init__(self):
+            self.started = []
+
+        def start(self, argv, name, env=None):
+            proc = NodeProcess(argv, env=ros_env(base=env), log_path=tmp_path / f'{name}.log', name=name)
+            self.started.append(proc.start())
+            return proc
+
+        def python(self, *args, name, env=None):
+            return self.start([sys.executable, *args], name, env)
+
+    group = Group()
+    yield group
+    killed = False
+    for proc in group.started:
+        killed |= proc.alive()
+        proc.stop()
+    if killed:
+        clean_shm()
