@@ -93,7 +93,9 @@ def train_and_evaluate(body, task, steps, seed, clock, progress=None, should_can
     def train_env():
         # The policy's Gaussian starts at mean 0: rescaling the task's [0.6, 1.6] box to [-1, 1]
         # centres it instead of clipping most early actions to 0.6 (EvoGym acts in the raw box).
-        return Monitor(RescaleAction(make_env(body, task, clock), -1.0, 1.0))
+        env = make_env(body, task, clock)
+        one = np.ones(env.action_space.shape, dtype=np.float32)
+        return Monitor(RescaleAction(env, -one, one))
 
     envs = DummyVecEnv([train_env for _ in range(N_ENVS)])
     model = PPO('MlpPolicy', envs, seed=seed32(seed), device='cpu', verbose=0, **PPO_KWARGS)

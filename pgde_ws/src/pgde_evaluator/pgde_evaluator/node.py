@@ -1,0 +1,171 @@
+"""Evaluator node: serves pgde_interfaces/action/EvaluateMorphology as ``~/evaluate``.
+
+    ros2 run pgde_evaluator evaluator [--ros-args -p mode:=open_loop -r __node:=evaluator_a]
+
+The default node is /pgde/evaluator, so its action is /pgde/evaluator/evaluate;
+evaluators with other names or namespaces run side by side, and the evolver
+finds them all by action type.
+
+- One goal at a time: a goal that arrives while one is running is REJECTED, so
+  the sender can give it to another evaluator (nothing is queued).
+- The evaluation runs in an executor worker thread (MultiThreadedExecutor,
+  reentrant callback group), so cancel requests and feedback keep flowing.
+  Feedback is published at most every ``feedback_period_s`` (PPO reports after
+  each 512-step rollout, open_loop after each rollout, i.e. well under a second).
+- Outcome: SUCCEEDED with evaluation.ok true; ABORTED with ok false and the
+  reason in evaluation.error (invalid body, unknown task, budget out of range,
+  or an internal failure - the node keeps serving); CANCELED with ok false and
+  error 'cancelled'.
+- The seed used is goal.seed + seed_offset; goal.generation is copied.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import rclpy
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rcl_interfaces.msg import ParameterDescriptor
+
+from pgde_interfaces.action import EvaluateMorphology
+from pgde_interfaces.msg import Evaluation
+from pgde_core.ros_conversion import body_from_msg
+
+from .evaluation import DEFAULT_MODE, DEFAULT_STEPS, DEFAULT_TASK, EVALUATION_MODES, Cancelled, evaluate_body
+
+# name -> (default, description): every parameter of the node, in one place.
+PARAMETERS = {
+    'task': (DEFAULT_TASK, 'Task id used when a goal leaves task empty.'),
+    'train_steps': (0, 'Budget in env steps used when a goal gives train_steps 0; '
+                       f'0 = the mode default {DEFAULT_STEPS}.'),
+    'mode': (DEFAULT_MODE, f'Evaluation mode, one of {EVALUATION_MODES}: ppo is the paper\'s; '
+                           'open_loop is a cheap periodic-gait fit for tests and quick runs.'),
+    'seed_offset': (0, 'Added to every goal seed (the result reports the sum).'),
+    'evaluator_name': ('', "Name written into results; empty = the node's fully qualified name."),
+    'feedback_period_s': (1.0, 'Feedback is published at most this often, in seconds.'),
+}
+
+
+def wrap_int64(value: int) -> int:
+    """``value`` wrapped into int64, the type of Evaluation.seed."""
+    return (int(value) + 2**63) % 2**64 - 2**63
+
+
+class EvaluatorNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__('evaluator', namespace='/pgde', **kwargs)
+        for name, (default, description) in PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+        p = {name: self.get_parameter(name).value for name in PARAMETERS}
+        if p['mode'] not in EVALUATION_MODES:
+            raise ValueError(f"parameter mode is {p['mode']!r}; modes: {', '.join(EVALUATION_MODES)}")
+        if p['train_steps'] < 0:
+            raise ValueError(f"parameter train_steps is {p['train_steps']}; give 0 (mode default) or more")
+        self.task, self.mode, self.seed_offset = p['task'], p['mode'], int(p['seed_offset'])
+        self.train_steps = int(p['train_steps']) or DEFAULT_STEPS[self.mode]
+        self.evaluator_name = p['evaluator_name'] or self.get_fully_qualified_name()
+        self.feedback_period_s = float(p['feedback_period_s'])
+        self._busy = False
+        self._lock = threading.Lock()
+        self._stopping = threading.Event()
+        self._server = ActionServer(
+            self, EvaluateMorphology, '~/evaluate', execute_callback=self._execute,
+            goal_callback=self._on_goal, cancel_callback=lambda _: CancelResponse.ACCEPT,
+            callback_group=ReentrantCallbackGroup())
+        self.get_logger().info(
+            f'{self.evaluator_name}: serving {self.resolve_action_name()} (mode {self.mode}, task {self.task}, '
+            f'{self.train_steps} steps, seed offset {self.seed_offset})')
+
+    def resolve_action_name(self) -> str:
+        return self.resolve_service_name('~/evaluate')
+
+    def stop(self):
+        """Make a running evaluation stop at its next env step (used on shutdown)."""
+        self._stopping.set()
+
+    def _on_goal(self, goal):
+        with self._lock:
+            if self._busy or self._stopping.is_set():
+                self.get_logger().info('goal rejected: an evaluation is already running')
+                return GoalResponse.REJECT
+            self._busy = True
+        return GoalResponse.ACCEPT
+
+    def _execute(self, goal_handle):
+        try:
+            return self._evaluate(goal_handle)
+        finally:
+            with self._lock:
+                self._busy = False
+
+    def _evaluate(self, goal_handle):
+        t0 = time.perf_counter()
+        goal = goal_handle.request
+        ev = Evaluation(body=goal.body, task=goal.task or self.task, evaluator=self.evaluator_name,
+                        seed=wrap_int64(goal.seed + self.seed_offset), generation=goal.generation)
+        steps = int(goal.train_steps) or self.train_steps
+        last_feedback = [-float('inf')]
+
+        def progress(done, total, mean_return):
+            now = time.monotonic()
+            if now - last_feedback[0] >= self.feedback_period_s:
+                last_feedback[0] = now
+                goal_handle.publish_feedback(EvaluateMorphology.Feedback(
+                    progress=float(done) / total, steps_done=int(done), mean_return=float(mean_return)))
+
+        def should_cancel():
+            return goal_handle.is_cancel_requested or self._stopping.is_set()
+
+        progress(0, max(steps, 1), float('nan'))
+        try:
+            out = evaluate_body(body_from_msg(goal.body), ev.task, self.mode, steps, ev.seed, progress,
+                                should_cancel)
+        except Cancelled:
+            ev.error = 'cancelled' if goal_handle.is_cancel_requested else 'evaluator is shutting down'
+        except ValueError as exc:  # InvalidBodyError, unknown task, budget out of range
+            ev.error = str(exc)
+        except Exception as exc:  # never let one goal take the node down
+            ev.error = f'internal error: {type(exc).__name__}: {exc}'
+            self.get_logger().error(f'evaluation failed: {ev.error}')
+        else:
+            ev.ok, ev.fitness, ev.env_steps = True, out.fitness, out.env_steps
+        ev.wall_time_s = time.perf_counter() - t0
+        if ev.ok:
+            goal_handle.succeed()
+        elif ev.error == 'cancelled':
+            goal_handle.canceled()
+        else:
+            goal_handle.abort()
+        self.get_logger().info(
+            f'body {goal.body.id or "?"} on {ev.task}: ' +
+            (f'fitness {ev.fitness:.4f} in {ev.wall_time_s:.1f} s' if ev.ok else f'failed: {ev.error}'))
+        return EvaluateMorphology.Result(evaluation=ev)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    try:
+        node = EvaluatorNode()
+    except ValueError as exc:
+        print(f'evaluator: {exc}', flush=True)
+        rclpy.try_shutdown()
+        raise SystemExit(2)
+    executor = MultiThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.stop()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
