@@ -1,0 +1,230 @@
+"""`ros2 run pgde_evolver evolver`: the PGDE loop over ROS.
+
+The loop (pgde_evolver.loop) runs in the main thread; an executor thread spins the node.  The
+loop's evaluate_batch is an EvaluatorPool over every EvaluateMorphology server on the graph, its
+generate is the generate_offspring service.  When none is on the graph after a short wait and
+``spawn_local`` is on, the node starts local ones as child processes and stops them at the end.
+The run is recorded to <output_dir>/<run_id>.mcap as it goes and published on the topics of the
+contract (candidates, evaluations, generation).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import threading
+from pathlib import Path
+from typing import List
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import ParameterDescriptor
+
+from pgde_core.processes import NodeProcess, clean_shm
+from pgde_interfaces.msg import Evaluation, Generation, MorphologyBatch
+
+from . import messages
+from .config import PARAMETERS, EvolutionConfig
+from .loop import RunState, default_run_id, run_evolution
+from .recording import BagRecorder
+from .ros_clients import EvaluatorPool, GeneratorClient
+
+DEFAULT_NAMESPACE = '/pgde'
+
+# Parameters of the node itself (the run's parameters come from config.PARAMETERS).
+NODE_PARAMETERS = {
+    'output_dir': ('pgde_runs', 'Directory for the run: <run_id>.mcap, the report and child-node logs.'),
+    'resume': ('', 'Path of a bag to continue: the run resumes after its last complete generation.'),
+    'spawn_local': (True, 'Start local evaluator/generator nodes when none is on the graph after discovery_wait_s.'),
+    'local_evaluators': (0, 'Number of local evaluators to start (0 = number of CPU cores).'),
+    'evaluator_mode': ('ppo', 'Mode of local evaluators: "ppo" (paper setup) or the cheap open-loop mode.'),
+    'discovery_wait_s': (3.0, 'Seconds to look for evaluators and a generator before starting local ones.'),
+    'feedback_timeout_s': (60.0, 'A goal whose evaluator gives no feedback for this long is re-sent elsewhere.'),
+    'goal_timeout_s': (0.0, 'A goal running longer than this is re-sent (0 = no limit; feedback still guards).'),
+    'max_goal_attempts': (5, 'Attempts per body before it is recorded as a failed evaluation.'),
+    'generator_timeout_s': (120.0, 'Seconds to wait for one generate_offspring answer.'),
+    'report': (True, 'Write the report (PNGs) to <output_dir>/<run_id>_report at the end.'),
+}
+
+
+class ParameterError(ValueError):
+    pass
+
+
+class EvolverNode(Node):
+    def __init__(self):
+        super().__init__('evolver', namespace=DEFAULT_NAMESPACE,
+                         automatically_declare_parameters_from_overrides=False)
+        self.config, self.opts = self._declare_parameters()
+        latched = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.pub_candidates = self.create_publisher(MorphologyBatch, 'candidates', 10)
+        self.pub_evaluations = self.create_publisher(Evaluation, 'evaluations', 100)
+        self.pub_generation = self.create_publisher(Generation, 'generation', latched)
+        self.children: List[NodeProcess] = []
+
+    # -- parameters: declared in one place, checked before anything starts -------------------
+    def _declare_parameters(self):
+        defaults = EvolutionConfig().to_dict()
+        values = {}
+        for name, default in list(defaults.items()) + [(k, v[0]) for k, v in NODE_PARAMETERS.items()]:
+            if name == 'record_dir':
+                continue  # the node's output_dir is the recorder's directory
+            text = PARAMETERS.get(name) or NODE_PARAMETERS[name][1]
+            try:
+                values[name] = self.declare_parameter(name, default, ParameterDescriptor(description=text)).value
+            except Exception as exc:  # rclpy's InvalidParameterTypeException and friends
+                raise ParameterError(f'parameter {name}: {exc}') from None
+        unknown = sorted(set(self._parameter_overrides) - set(values) - {'use_sim_time'})
+        if unknown:
+            raise ParameterError(f'unknown parameter(s): {", ".join(unknown)}')
+        run = {k: values[k] for k in defaults if k != 'record_dir'}
+        run['record_dir'] = values['output_dir']
+        try:
+            config = EvolutionConfig.from_dict(run)
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(str(exc)) from None
+        opts = {k: values[k] for k in NODE_PARAMETERS}
+        for name in ('discovery_wait_s', 'feedback_timeout_s', 'goal_timeout_s', 'generator_timeout_s'):
+            if opts[name] < 0:
+                raise ParameterError(f'parameter {name}={opts[name]}: must be >= 0')
+        if opts['local_evaluators'] < 0 or opts['max_goal_attempts'] < 1:
+            raise ParameterError('parameter local_evaluators must be >= 0 and max_goal_attempts >= 1')
+        return config, opts
+
+    # -- observers: the contract's topics ----------------------------------------------------
+    def on_candidates(self, generation, candidates):
+        self.pub_candidates.publish(messages.batch_to_msg(generation, candidates))
+
+    def on_evaluation(self, result):
+        self.pub_evaluations.publish(messages.evaluation_to_msg(result, self.config.task))
+
+    def on_generation(self, summary):
+        self.pub_generation.publish(messages.summary_to_msg(summary))
+
+    # -- local nodes ---------------------------------------------------------------------------
+    def _start_child(self, package: str, executable: str, node_name: str, params: dict, log_dir: Path):
+        from ament_index_python.packages import get_package_prefix
+        exe = Path(get_package_prefix(package)) / 'lib' / package / executable
+        argv = [str(exe), '--ros-args', '-r', f'__node:={node_name}', '-r', f'__ns:={self.get_namespace()}']
+        for key, value in params.items():
+            argv += ['-p', f'{key}:={value}']
+        child = NodeProcess(argv, log_path=log_dir / f'{node_name}.log', name=node_name).start()
+        self.children.append(child)
+        self.get_logger().info(f'started local {package}/{executable} as {node_name} (pid {child.pid})')
+
+    def stop_children(self):
+        stopped = False
+        for child in self.children:
+            stopped |= child.alive()
+            child.stop()
+        self.children.clear()
+        if stopped:
+            clean_shm()
+
+    # -- the run -------------------------------------------------------------------------------
+    def run(self):
+        cfg, opts = self.config, self.opts
+        out_dir = Path(opts['output_dir']).expanduser().resolve()
+        resume = None
+        if opts['resume']:
+            resume = RunState.from_bag(opts['resume'], cfg)
+            cfg.run_id = resume.run_id
+            self.get_logger().info(f'resuming {resume.run_id} after generation {resume.generation} '
+                                   f'({resume.evaluations_used}/{cfg.budget} evaluations in the bag)')
+        cfg.run_id = cfg.run_id or default_run_id(cfg)
+        log_dir = out_dir / f'{cfg.run_id}_logs'
+
+        pool = EvaluatorPool(self, cfg.task, cfg.train_steps, feedback_timeout_s=opts['feedback_timeout_s'],
+                             goal_timeout_s=opts['goal_timeout_s'], max_attempts=opts['max_goal_attempts'],
+                             log=self.get_logger().warning)
+        generator = GeneratorClient(self, timeout_s=opts['generator_timeout_s']) if cfg.settings.diffusion else None
+        found = pool.wait_for_evaluators(opts['discovery_wait_s'])
+        if not found and opts['spawn_local']:
+            n = opts['local_evaluators'] or os.cpu_count() or 1
+            for i in range(n):
+                self._start_child('pgde_evaluator', 'evaluator', f'evaluator_{i}',
+                                  {'mode': opts['evaluator_mode'], 'task': cfg.task}, log_dir)
+            found = pool.wait_for_evaluators(120.0)
+        if not found:
+            raise RuntimeError('no evaluator on the graph (start one, or set spawn_local:=true)')
+        self.get_logger().info(f'evaluators: {", ".join(sorted(found))}')
+        if generator is not None and not generator.ready(opts['discovery_wait_s']) and opts['spawn_local']:
+            self._start_child('pgde_generator', 'generator', 'generator', {}, log_dir)
+            if not generator.ready(120.0):
+                self.get_logger().warning('the local generator did not come up; diffusion offspring will '
+                                          'fall back to mutation')
+
+        bag_path = out_dir / f'{cfg.run_id}.mcap'
+        if resume is not None and bag_path.exists() and bag_path.samefile(opts['resume']):
+            bag_path = out_dir / f'{cfg.run_id}.resumed-{resume.generation + 1}.mcap'
+        recorder = BagRecorder(bag_path, resume_from=opts['resume'] or None)
+        self.get_logger().info(f'recording to {bag_path}')
+        try:
+            result = run_evolution(cfg, pool.evaluate_batch, generator.generate if generator else None,
+                                   observers=(recorder, self), resume=resume, progress=print)
+        finally:
+            recorder.close()
+        if pool.resent_goals:
+            self.get_logger().info(f'{pool.resent_goals} goals were re-sent after an evaluator was lost')
+        print(f'bag: {bag_path}')
+        if opts['report']:
+            from .report import write_report
+            report_dir = out_dir / f'{cfg.run_id}_report'
+            write_report(bag_path, report_dir)
+            print(f'report: {report_dir}')
+        return result
+
+
+def print_help():
+    print('usage: ros2 run pgde_evolver evolver [--ros-args [--params-file FILE] [-p NAME:=VALUE ...]]\n\n'
+          'Runs one PGDE (or baseline) evolution over ROS.  Parameters:')
+    for name, text in list(PARAMETERS.items()) + [(k, v[1]) for k, v in NODE_PARAMETERS.items()]:
+        if name == 'record_dir':
+            continue
+        default = NODE_PARAMETERS[name][0] if name in NODE_PARAMETERS else getattr(EvolutionConfig(), name)
+        print(f'  {name} (default {default!r}): {text}')
+    print('\nParams files ship in share/pgde_evolver/params: quick.yaml (the main job), paper.yaml.')
+
+
+def main(args=None):
+    argv = sys.argv if args is None else args
+    user_args = rclpy.utilities.remove_ros_args(argv)[1:]
+    if any(a in ('-h', '--help') for a in user_args):
+        print_help()
+        return 0
+    rclpy.init(args=argv)
+    try:
+        node = EvolverNode()
+    except ParameterError as exc:
+        print(f'evolver: refused to start: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = MultiThreadedExecutor()
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    code = 0
+    try:
+        node.run()
+    except KeyboardInterrupt:
+        print('evolver: interrupted; the bag holds every finished generation (resume:=<bag>)', file=sys.stderr)
+        code = 130
+    except ExternalShutdownException:
+        code = 130
+    except (RuntimeError, ValueError, OSError) as exc:
+        print(f'evolver: {exc}', file=sys.stderr)
+        code = 1
+    finally:
+        node.stop_children()
+        executor.shutdown()
+        spinner.join(10)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,262 @@
+"""The evolver's ROS side of the loop's two callables: evaluators (actions) and the generator (service).
+
+``EvaluatorPool.evaluate_batch`` is the loop's ``evaluate_batch``: it finds every server of
+``pgde_interfaces/action/EvaluateMorphology`` on the graph, keeps one goal in flight per
+evaluator, and re-sends a goal whose evaluator rejects it, stops giving feedback (killed,
+paused) or runs past its time limit.  Each candidate's result is taken once: the first result
+that arrives wins, a late one from an abandoned attempt is dropped, so nothing is evaluated
+twice in the record and nothing is lost.
+
+``GeneratorClient.generate`` is the loop's ``generate``: one ``generate_offspring`` call with a
+time limit; any failure raises, and the loop retries and then falls back to mutation.
+
+The node's executor must spin in another thread: these methods block, polling futures.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Dict, List, Optional
+
+import numpy as np
+from rclpy.action import ActionClient, get_action_names_and_types
+from rclpy.node import Node
+
+from pgde_core.ros_conversion import body_from_msg, body_to_msg
+from pgde_interfaces.action import EvaluateMorphology
+from pgde_interfaces.msg import Morphology
+from pgde_interfaces.srv import GenerateOffspring
+
+from .loop import Candidate, EvalResult
+
+EVALUATE_ACTION_TYPE = 'pgde_interfaces/action/EvaluateMorphology'
+POLL_S = 0.002          # dispatch loop period: small against any evaluation, negligible CPU
+REDISCOVER_S = 1.0      # how often the graph is searched for new evaluators
+
+
+class GeneratorError(RuntimeError):
+    """The generator did not answer, answered ok=false, or answered nonsense."""
+
+
+@dataclass
+class _Attempt:
+    index: int
+    evaluator: str
+    sent: float
+    last_sign_of_life: float
+    goal_future: object
+    goal_handle: object = None
+    result_future: object = None
+
+
+@dataclass
+class _Evaluator:
+    name: str
+    client: ActionClient
+    busy: bool = False
+    # An evaluator that lost a goal (dead, paused, rejected) gets no goal before this time.
+    resting_until: float = 0.0
+    lost_goals: int = 0
+    stats: Dict[str, int] = field(default_factory=lambda: {'done': 0, 'lost': 0, 'rejected': 0})
+
+
+class EvaluatorPool:
+    """All EvaluateMorphology servers on the graph, used as one parallel evaluator."""
+
+    def __init__(self, node: Node, task: str, train_steps: int, feedback_timeout_s: float = 60.0,
+                 goal_timeout_s: float = 0.0, max_attempts: int = 5, rest_s: float = 5.0,
+                 no_evaluator_timeout_s: float = 120.0, log: Optional[Callable[[str], None]] = None):
+        self.node = node
+        self.task = task
+        self.train_steps = int(train_steps)
+        self.feedback_timeout_s = feedback_timeout_s
+        self.goal_timeout_s = goal_timeout_s
+        self.max_attempts = max_attempts
+        self.rest_s = rest_s
+        self.no_evaluator_timeout_s = no_evaluator_timeout_s
+        self.log = log or (lambda text: node.get_logger().info(text))
+        self.evaluators: Dict[str, _Evaluator] = {}
+        self._last_discovery = -math.inf
+        self.resent_goals = 0
+
+    # -- discovery -----------------------------------------------------------------------------
+    def discover(self) -> List[str]:
+        """Names of the evaluators whose action server is up now (creating clients for new ones)."""
+        for name, types in get_action_names_and_types(self.node):
+            if EVALUATE_ACTION_TYPE in types and name not in self.evaluators:
+                self.evaluators[name] = _Evaluator(name, ActionClient(self.node, EvaluateMorphology, name))
+        self._last_discovery = time.monotonic()
+        return [n for n, e in self.evaluators.items() if e.client.server_is_ready()]
+
+    def wait_for_evaluators(self, timeout_s: float) -> List[str]:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            ready = self.discover()
+            if ready or time.monotonic() >= deadline:
+                return ready
+            time.sleep(0.1)
+
+    # -- evaluation ------------------------------------------------------------------------------
+    def _goal(self, cand: Candidate) -> EvaluateMorphology.Goal:
+        return EvaluateMorphology.Goal(
+            body=body_to_msg(cand.body, origin=cand.origin, parent_ids=cand.parent_ids, body_id=cand.id),
+            task=self.task, train_steps=self.train_steps, seed=int(cand.seed), generation=int(cand.generation))
+
+    def _result(self, cand: Candidate, msg) -> EvalResult:
+        ev = msg.evaluation
+        ok = bool(ev.ok)
+        error = ev.error
+        if ok:
+            # The evaluator must have evaluated the body we sent, not some other one.
+            try:
+                same = np.array_equal(body_from_msg(ev.body), cand.body)
+            except ValueError as exc:
+                same, error = False, f'evaluator returned a malformed body: {exc}'
+            if not same:
+                ok, error = False, error or 'evaluator returned a result for a different body'
+        return EvalResult(candidate=cand, fitness=float(ev.fitness), ok=ok, error=error,
+                          evaluator=ev.evaluator or '', wall_time_s=float(ev.wall_time_s),
+                          env_steps=int(ev.env_steps))
+
+    def evaluate_batch(self, candidates: List[Candidate], on_result: Optional[Callable] = None) -> List[EvalResult]:
+        results: List[Optional[EvalResult]] = [None] * len(candidates)
+        pending = list(range(len(candidates)))      # indices waiting for an evaluator, in order
+        attempts_made = [0] * len(candidates)
+        inflight: Dict[str, _Attempt] = {}           # evaluator name -> its attempt
+        no_evaluator_since: Optional[float] = None
+
+        def finish(i: int, result: EvalResult):
+            if results[i] is None:
+                results[i] = result
+                if on_result is not None:
+                    on_result(result)
+
+        def lose(att: _Attempt, why: str, rest: bool = True):
+            ev = self.evaluators[att.evaluator]
+            ev.busy = False
+            ev.stats['lost'] += 1
+            if rest:
+                ev.resting_until = time.monotonic() + self.rest_s
+            if att.goal_handle is not None:
+                att.goal_handle.cancel_goal_async()  # best effort: frees a paused evaluator later
+            del inflight[att.evaluator]
+            if results[att.index] is not None:
+                return
+            if attempts_made[att.index] >= self.max_attempts:
+                finish(att.index, EvalResult(candidates[att.index], math.nan, False,
+                                             f'gave up after {attempts_made[att.index]} attempts; last: {why}'))
+            else:
+                self.resent_goals += 1
+                self.log(f're-sending body {candidates[att.index].id}: {why}')
+                pending.insert(0, att.index)
+
+        while any(r is None for r in results):
+            now = time.monotonic()
+            if now - self._last_discovery > REDISCOVER_S:
+                ready = set(self.discover())
+            else:
+                ready = {n for n, e in self.evaluators.items() if e.client.server_is_ready()}
+            # Hand pending bodies to idle evaluators.
+            idle = [n for n in sorted(ready) if not self.evaluators[n].busy and self.evaluators[n].resting_until <= now]
+            while pending and idle:
+                name, i = idle.pop(0), pending.pop(0)
+                ev = self.evaluators[name]
+                attempts_made[i] += 1
+                ev.busy = True
+                inflight[name] = _Attempt(i, name, now, now, ev.client.send_goal_async(
+                    self._goal(candidates[i]), feedback_callback=self._feedback_cb(inflight, name)))
+            if pending and not inflight and not ready:
+                no_evaluator_since = no_evaluator_since or now
+                if now - no_evaluator_since > self.no_evaluator_timeout_s:
+                    raise RuntimeError(f'no evaluator on the graph for {self.no_evaluator_timeout_s:.0f} s '
+                                       f'({len(pending)} bodies waiting)')
+            else:
+                no_evaluator_since = None
+            # Advance the attempts in flight.
+            for name, att in list(inflight.items()):
+                ev = self.evaluators[name]
+                if att.goal_handle is None:
+                    if att.goal_future.done():
+                        handle = att.goal_future.result()
+                        if not handle.accepted:
+                            ev.stats['rejected'] += 1
+                            lose(att, f'{name} rejected the goal', rest=True)
+                            continue
+                        att.goal_handle, att.result_future = handle, handle.get_result_async()
+                        att.last_sign_of_life = now
+                elif att.result_future.done():
+                    ev.busy = False
+                    ev.stats['done'] += 1
+                    del inflight[name]
+                    finish(att.index, self._result(candidates[att.index], att.result_future.result().result))
+                    continue
+                if now - att.last_sign_of_life > self.feedback_timeout_s:
+                    lose(att, f'no word from {name} for {self.feedback_timeout_s:.0f} s')
+                elif self.goal_timeout_s > 0 and now - att.sent > self.goal_timeout_s:
+                    lose(att, f'{name} took longer than goal_timeout_s={self.goal_timeout_s:.0f} s')
+            time.sleep(POLL_S)
+        return results
+
+    @staticmethod
+    def _feedback_cb(inflight: Dict[str, _Attempt], name: str):
+        def on_feedback(_msg):
+            att = inflight.get(name)
+            if att is not None:
+                att.last_sign_of_life = time.monotonic()
+        return on_feedback
+
+
+class GeneratorClient:
+    """The loop's ``generate`` over the ``generate_offspring`` service."""
+
+    def __init__(self, node: Node, service: str = 'generate_offspring', timeout_s: float = 60.0):
+        self.client = node.create_client(GenerateOffspring, service)
+        self.timeout_s = timeout_s
+
+    def ready(self, timeout_s: float = 0.0) -> bool:
+        return self.client.wait_for_service(timeout_sec=timeout_s)
+
+    def generate(self, run_id, generation, history, seen, count, seed, label_mode, binary_top_fraction,
+                 use_confidence, use_guidance, shape):
+        if not self.client.service_is_ready() and not self.client.wait_for_service(timeout_sec=min(5.0, self.timeout_s)):
+            raise GeneratorError('no generate_offspring service on the graph')
+        *earlier, (latest_bodies, latest_fitness) = history
+        req = GenerateOffspring.Request(
+            run_id=run_id, generation=int(generation),
+            evaluated=[body_to_msg(b) for b in latest_bodies], fitness=[float(f) for f in latest_fitness],
+            history_bodies=[body_to_msg(b) for bodies, _ in earlier for b in bodies],
+            history_fitness=[float(f) for _, fits in earlier for f in fits],
+            history_batch_sizes=[len(bodies) for bodies, _ in earlier],
+            seen=[Morphology(id=b) if isinstance(b, str) else body_to_msg(b) for b in seen], count=int(count), seed=int(seed) % 2 ** 63, height=int(shape[0]), width=int(shape[1]),
+            label_mode=label_mode, binary_top_fraction=float(binary_top_fraction),
+            use_confidence=bool(use_confidence), use_guidance=bool(use_guidance))
+        future = self.client.call_async(req)
+        deadline = time.monotonic() + self.timeout_s
+        while not future.done():
+            if time.monotonic() > deadline:
+                self.client.remove_pending_request(future)
+                raise GeneratorError(f'generate_offspring gave no answer in {self.timeout_s:.0f} s')
+            time.sleep(POLL_S)
+        res = future.result()
+        if not res.ok:
+            raise GeneratorError(f'generator refused: {res.error}')
+        try:
+            bodies = [body_from_msg(b) for b in res.bodies]
+        except ValueError as exc:
+            raise GeneratorError(f'generator returned an invalid body: {exc}') from None
+        if len(bodies) != count or len(res.preference) != count or len(res.confidence) != count:
+            raise GeneratorError(f'generator returned {len(bodies)} bodies for {count} asked')
+        return _Generated(bodies, list(res.preference), list(res.confidence), float(res.regressor_loss),
+                          float(res.mean_confidence), float(res.valid_raw_fraction))
+
+
+@dataclass
+class _Generated:
+    bodies: list
+    preference: list
+    confidence: list
+    regressor_loss: float
+    mean_confidence: float
+    valid_raw_fraction: float
