@@ -54,7 +54,7 @@ def shipped_weights_dir() -> Path:
             installed = Path(get_package_share_directory(PACKAGE)) / 'weights'
             if (installed / WEIGHTS_NAME).is_file():
                 return installed
-        except PackageNotFoundError:
+        except (PackageNotFoundError, OSError):  # not installed, or no AMENT_PREFIX_PATH at all
             pass
     except ImportError:
         pass
