@@ -1,0 +1,132 @@
+"""Base gymnasium env shared by the ten tasks: world construction, EvoGym's action and observation pieces.
+
+Conventions (EvoGym's, shared/TASKS.md): action = one target length ratio per actuator in [0.6, 1.6]
+(clipped; actuators row-major); observation float32 built from
+
+* ``vel_com`` (2): mean velocity of the robot's point masses,
+* ``rel_pos`` (2P): each point mass minus the centre of mass, all x then all y (points row-major from
+  the body's top-left corner),
+* ``ort`` (1): rotation from the start pose in [0, 2pi),
+* ``floor`` (11): for the 11 voxel columns centred on the robot, how far below the centre of mass the
+  highest terrain surface lies, clipped to [0, 0.5].
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+
+from pgde_core import check_valid
+
+from .. import sim
+from ..terrain import TaskWorld, load_world
+
+FLOOR_COLUMNS = 11          # EvoGym's floor observation width (voxel columns)
+FLOOR_CLIP = 0.5            # EvoGym's clip of the floor distance
+TWO_PI = 2.0 * math.pi
+
+
+class VoxelEnv(gym.Env):
+    """A robot body in one task world.  Subclasses set ``task``, ``max_steps`` and implement
+    :meth:`_observe` / :meth:`_reward`; ``obs_size(P)`` gives the observation length for P points.
+
+    Construction: ``VoxelEnv(body, render_mode=None)``; ``body`` is any valid pgde_core grid
+    (validated with :func:`pgde_core.check_valid`, which raises ``InvalidBodyError``).
+    """
+
+    metadata = {'render_modes': ['rgb_array'], 'render_fps': 50}
+    task: str = ''
+    max_steps: int = 500
+
+    def __init__(self, body, render_mode: str | None = None):
+        self.body = check_valid(body)
+        if render_mode not in (None, 'rgb_array'):
+            raise ValueError(f'render_mode must be None or "rgb_array", got {render_mode!r}')
+        self.render_mode = render_mode
+        self.world: TaskWorld = load_world(self.task)
+        self._terrain_boxes = self.world.terrain_boxes()
+        self._surface_tops = self.world.surface_tops()
+        self.sim = self._make_sim()
+        self.n_points = len(self.sim.robot.mesh.points)
+        n_act = self.sim.n_actuators
+        self.action_space = gym.spaces.Box(sim.ACTION_LOW, sim.ACTION_HIGH, (n_act,), np.float32)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.obs_size(self.n_points),), np.float32)
+        self._start_state()
+
+    # ---- subclass interface ------------------------------------------------------------------------
+    @classmethod
+    def obs_size(cls, n_points: int) -> int:
+        raise NotImplementedError
+
+    def _observe(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _reward(self) -> tuple:
+        """(reward, terminated) of the step just simulated; may update the task's 'before' values."""
+        raise NotImplementedError
+
+    def _start_state(self) -> None:
+        """Task values remembered at reset (positions before the first step)."""
+        self._x_prev = self.com()[0]
+
+    # ---- gymnasium API -----------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.sim = self._make_sim()
+        self._start_state()
+        return self._observe(), {}
+
+    def step(self, action):
+        a = np.clip(np.asarray(action, dtype=np.float64).reshape(self.action_space.shape),
+                    sim.ACTION_LOW, sim.ACTION_HIGH)
+        self.sim.step(a)
+        if not self.sim.finite():        # never seen in the stability sweep; end cleanly if it happens
+            raise FloatingPointError(f'{self.task}: simulation became non-finite at t={self.sim.time:.3f}')
+        reward, terminated = self._reward()
+        return self._observe(), float(reward), bool(terminated), False, {}
+
+    def render(self):
+        if self.render_mode != 'rgb_array':
+            return None
+        from ..render import render_frame
+        return render_frame(self)
+
+    # ---- pieces ------------------------------------------------------------------------------------
+    def _make_sim(self) -> sim.World:
+        return sim.World(self.body, self.world.start_voxel, terrain_boxes=self._terrain_boxes,
+                         soft_objects=self.world.soft_objects(), rigid_objects=self.world.rigid_boxes())
+
+    def com(self) -> np.ndarray:
+        return self.sim.robot_pos().mean(0)
+
+    def vel_com(self) -> np.ndarray:
+        return self.sim.robot_vel().mean(0)
+
+    def rel_pos(self) -> np.ndarray:
+        p = self.sim.robot_pos()
+        return (p - p.mean(0)).T.ravel()
+
+    def ort(self) -> float:
+        """Best-fit rotation of the points about the centre of mass relative to the start pose."""
+        p, p0 = self.sim.robot_pos(), self.sim.pos0[self.sim.robot.sl]
+        r, r0 = p - p.mean(0), p0 - p0.mean(0)
+        cross = float(np.sum(r0[:, 0] * r[:, 1] - r0[:, 1] * r[:, 0]))
+        dot = float(np.sum(r0 * r))
+        return math.atan2(cross, dot) % TWO_PI
+
+    def floor(self) -> np.ndarray:
+        x, y = self.com()
+        col = int(math.floor(x / sim.VOXEL))
+        cols = np.arange(col - FLOOR_COLUMNS // 2, col + FLOOR_COLUMNS // 2 + 1)
+        inside = (cols >= 0) & (cols < self._surface_tops.shape[0])
+        tops = self._surface_tops[np.clip(cols, 0, self._surface_tops.shape[0] - 1)]
+        below = np.where(tops <= y, tops, -np.inf).max(1)
+        below[~inside] = -np.inf
+        return np.clip(y - below, 0.0, FLOOR_CLIP)
+
+
+def flipped(ort: float, margin: float = 0.0) -> bool:
+    """EvoGym's 'upside down' test: rotation inside (pi/2 - margin, 3pi/2 + margin)."""
+    return math.pi / 2 - margin < ort < 3 * math.pi / 2 + margin
