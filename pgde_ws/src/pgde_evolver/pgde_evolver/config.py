@@ -212,7 +212,7 @@ PARAMETERS: Dict[str, str] = {
                        'tournament) adds mild selection pressure on top of the elitist survivors; 1 = '
                        'uniform among survivors as in EvoGym GA.',
     'binary_top_fraction': 'binary label mode (cdmeo, pgde-binary): fraction of the latest batch labelled 1 '
-                           '(0.5: a median split, the generator'"'"'s default too).',
+                           '(0.5: a median split, balanced classes; the generator\'s default too).',
     'fitness_bound': 'A fitness with |f| above this is untrusted (failed evaluation). EvoGym returns are '
                      'O(1-10); 1e4 only rejects garbage.',
     'generator_retries': 'Extra tries of a failing generate call before that generation\'s N_d is made by '

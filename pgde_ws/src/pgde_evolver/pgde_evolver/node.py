@@ -54,9 +54,9 @@ class ParameterError(ValueError):
 
 
 class EvolverNode(Node):
-    def __init__(self):
-        super().__init__('evolver', namespace=DEFAULT_NAMESPACE,
-                         automatically_declare_parameters_from_overrides=False)
+    def __init__(self, **node_kwargs):
+        node_kwargs.setdefault('namespace', DEFAULT_NAMESPACE)
+        super().__init__('evolver', **node_kwargs)
         self.config, self.opts = self._declare_parameters()
         latched = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
