@@ -28,7 +28,7 @@ from pgde_interfaces.msg import Evaluation, Generation, MorphologyBatch
 from . import messages
 from .config import PARAMETERS, EvolutionConfig
 from .loop import RunState, default_run_id, run_evolution
-from .recording import BagRecorder
+from .recording import BagRecorder, default_bag_path, resumed_bag_path
 from .ros_clients import EvaluatorPool, GeneratorClient
 
 DEFAULT_NAMESPACE = '/pgde'
@@ -157,10 +157,12 @@ class EvolverNode(Node):
                 self.get_logger().warning('the local generator did not come up; diffusion offspring will '
                                           'fall back to mutation')
 
-        bag_path = out_dir / f'{cfg.run_id}.mcap'
-        if resume is not None and bag_path.exists() and bag_path.samefile(opts['resume']):
-            bag_path = out_dir / f'{cfg.run_id}.resumed-{resume.generation + 1}.mcap'
-        recorder = BagRecorder(bag_path, resume_from=opts['resume'] or None)
+        if resume is not None:
+            bag_path = resumed_bag_path(opts['resume'])   # starts with the old bag's content
+            recorder = BagRecorder(bag_path, copy_from=opts['resume'])
+        else:
+            bag_path = default_bag_path(str(out_dir), cfg.run_id)
+            recorder = BagRecorder(bag_path)
         self.get_logger().info(f'recording to {bag_path}')
         try:
             result = run_evolution(cfg, pool.evaluate_batch, generator.generate if generator else None,
