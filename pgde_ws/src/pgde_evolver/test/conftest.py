@@ -98,7 +98,7 @@ class EventLog:
         self.events.append(('generation', summary.index))
 
 
-@pytest.fixture
+@pytest.fixture(scope='session')
 def fakes():
     return SimpleNamespace(fitness=synthetic_fitness, Evaluator=Evaluator, FakeGenerator=FakeGenerator,
                            EventLog=EventLog, Crash=Crash)
