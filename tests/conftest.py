@@ -4,13 +4,10 @@
 import sys
 import threading
 import uuid
-from pathlib import Path
 
 import pytest
 
 from pgde_core.processes import NodeProcess, clean_shm, ros_env
-
-TESTS_DIR = Path(__file__).parent
 
 
 @pytest.fixture

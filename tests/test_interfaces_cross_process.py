@@ -2,7 +2,6 @@
 
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -14,7 +13,7 @@ from pgde_interfaces.msg import MorphologyBatch
 from pgde_interfaces.srv import GenerateOffspring
 from rclpy.action import ActionClient
 
-TESTS_DIR = Path(__file__).parent
+from ros_testing import TESTS_DIR
 
 
 

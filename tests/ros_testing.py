@@ -1,0 +1,30 @@
+"""Helpers for the cross-package tests (imported by test modules and conftest.py)."""
+
+from pathlib import Path
+
+TESTS_DIR = Path(__file__).parent
+
+
+def ros_args(**params):
+    """``--ros-args -p name:=value ...`` with ROS's literal syntax for each Python value."""
+    argv = ['--ros-args']
+    for key, value in params.items():
+        text = ('true' if value else 'false') if isinstance(value, bool) else repr(value) \
+            if isinstance(value, float) else str(value)
+        argv += ['-p', f'{key}:={text}']
+    return argv
+
+
+def ros2_run(package, executable, *args):
+    import shutil
+    return [shutil.which('ros2'), 'run', package, executable, *args]
+
+
+def read_bag_topics(path):
+    """{topic: [message, ...]} of a bag, read with rosbags (an independent parser)."""
+    from rosbags.highlevel import AnyReader
+    out = {}
+    with AnyReader([Path(path)]) as reader:
+        for conn, _t, raw in reader.messages():
+            out.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
+    return out
