@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pymunk
 import pymunk.batch
+from pymunk._chipmunk_cffi import lib as _cp
 
 from pgde_core import H_ACT, RIGID, SOFT, V_ACT
 
@@ -49,7 +50,7 @@ GRAVITY = 110.0             # EvoGym: -110 per unit mass
 DRAG = 0.1                  # EvoGym: drag -0.1 v  -> pymunk keeps exp(-0.1) of velocity per second
 ENV_DT = 0.003              # EvoGym: one env step = 0.003 s (30 x 1e-4 s there)
 SUBSTEPS = 2                # ours: 2 x 1.5e-3 s; stable for K_SOFT below (h * omega_max ~ 1.6, damped)
-SOLVER_ITERATIONS = 6       # Chipmunk velocity iterations: enough for contacts + travel limits to hold
+SOLVER_ITERATIONS = 4       # Chipmunk iterations: contacts and rigid travel limits hold (more: no change)
 K_SOFT = 1.0e5              # soft edge stiffness: a 5-voxel tower sags ~5 % under gravity 110
 # EvoGym's ratios: edges rigid : actuator : soft = 1.7 : 1.2 : 1; diagonals are rigid 1/2, soft 1/4,
 # actuator 1/2 of the voxel's edge stiffness.
@@ -59,6 +60,10 @@ DIAGONAL_RATIO = {RIGID: 0.5, SOFT: 0.25, H_ACT: 0.5, V_ACT: 0.5}
 # springs are undamped at 1e-4 s substeps; at our 15x larger substep some damping keeps nodes quiet.
 DAMPING_RATIO = 0.5
 TRAVEL_LIMIT = {RIGID: 0.03, SOFT: 0.25, H_ACT: 0.25, V_ACT: 0.25}   # EvoGym: +-3 % rigid, +-25 % others
+# Travel limits up to this one are hard (a SlideJoint: rigid voxels); wider ones (soft, actuator) are
+# held by the spring alone and actuated targets are clipped to them -- a SlideJoint per edge would
+# cost ~40 % more solver time for limits the springs rarely reach.
+HARD_LIMIT_MAX = 0.05
 ACTION_LOW, ACTION_HIGH = 0.6, 1.6   # EvoGym's actuation range (target length ratio)
 POINT_RADIUS = 0.035        # contact radius of a point: 2r < 0.1 so a point cannot slip between two
 #                             neighbouring points of another body, 2r > 0.06 (edge at 0.6 x) irrelevant
@@ -186,7 +191,8 @@ class World:
     ``terrain_boxes``: (x0, y0, x1, y1) world-unit boxes of fixed terrain.
     ``soft_objects``: list of (grid, origin, pinned_mask or None) for simulated soft/rigid-voxel meshes.
     ``rigid_objects``: list of (x0, y0, x1, y1) boxes simulated as rigid bodies.
-    After :meth:`step`, ``pos`` and ``vel`` (N, 2) hold every dynamic point / body.
+    After :meth:`step`, ``state`` (N, 4) holds x, y, vx, vy of every dynamic point / rigid body (robot
+    rows at ``robot.sl``); ``pos`` and ``vel`` are its two halves.
     """
 
     def __init__(self, robot: np.ndarray, start_voxel: tuple, terrain_boxes=(), soft_objects=(),
@@ -198,6 +204,7 @@ class World:
         space.collision_slop = COLLISION_SLOP
         space.collision_bias = _BIAS
         self._n_dyn = 0
+        self._bodies = []                 # dynamic bodies, in state-array order
         self._group = 0
 
         for x0, y0, x1, y1 in terrain_boxes:
@@ -214,9 +221,12 @@ class World:
             # starting on a simulated object (BridgeWalker's deck): rest on it instead of inside it
             mesh = build_mesh(robot, (sx, sy + 2 * POINT_RADIUS))
         self.robot = self._add_mesh(mesh, None)
-        self._act_springs = [self.robot.springs[i] for i in mesh.act_springs]
+        self._robot_bodies = self._bodies[self.robot.sl]
+        self._act_springs = [self.robot.springs[i]._constraint for i in mesh.act_springs]
         self._act_rest = mesh.rest[mesh.act_springs]
         self._act_matrix = mesh.act_matrix
+        # EvoGym holds an actuated edge within its travel limit: the target length is clipped to it
+        self._act_low, self._act_high = 1.0 - mesh.limit[mesh.act_springs], 1.0 + mesh.limit[mesh.act_springs]
 
         self._buf = pymunk.batch.Buffer()
         self._fields = pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY
@@ -252,6 +262,7 @@ class World:
                 b = pymunk.Body(POINT_MASS, math.inf)
                 dyn_index[i] = self._n_dyn
                 self._n_dyn += 1
+                self._bodies.append(b)
             b.position = (float(x), float(y))
             shape = pymunk.Circle(b, POINT_RADIUS)
             shape.friction = FRICTION
@@ -268,9 +279,11 @@ class World:
                 soft.springs.append(None)     # both ends held by fixed terrain: nothing to simulate
                 continue
             spring = pymunk.DampedSpring(a, b, (0, 0), (0, 0), float(rest), float(k), float(c))
-            slide = pymunk.SlideJoint(a, b, (0, 0), (0, 0), float(rest * (1 - lim)), float(rest * (1 + lim)))
-            slide.error_bias = _BIAS
-            space.add(spring, slide)
+            space.add(spring)
+            if lim <= HARD_LIMIT_MAX:
+                slide = pymunk.SlideJoint(a, b, (0, 0), (0, 0), float(rest * (1 - lim)), float(rest * (1 + lim)))
+                slide.error_bias = _BIAS
+                space.add(slide)
             soft.springs.append(spring)
         return soft
 
@@ -282,6 +295,7 @@ class World:
         body = pymunk.Body(mass, pymunk.moment_for_box(mass, (w, h)))
         body.position = ((x0 + x1) / 2, (y0 + y1) / 2)
         self.space.add(body)
+        self._bodies.append(body)
         self._add_box(body, box, POINT_RADIUS, CAT_RIGID_T, CAT_TERRAIN)     # touches terrain at its surface
         self._add_box(body, box, -POINT_RADIUS, CAT_RIGID_P, CAT_POINTS)     # points touch its surface
         obj = RigidObject(body=body, size=(w, h), index=self._n_dyn)
@@ -295,8 +309,9 @@ class World:
 
     def step(self, action: np.ndarray) -> None:
         """Advance one env step with ``action`` (already clipped to [0.6, 1.6], one per actuator)."""
-        for spring, rest in zip(self._act_springs, (self._act_rest * (self._act_matrix @ action)).tolist()):
-            spring.rest_length = rest
+        ratio = np.clip(self._act_matrix @ action, self._act_low, self._act_high)
+        for spring, rest in zip(self._act_springs, (self._act_rest * ratio).tolist()):
+            _set_rest_length(spring, rest)
         for _ in range(SUBSTEPS):
             self.space.step(_SUBSTEP_DT)
         self.time += ENV_DT
@@ -305,8 +320,10 @@ class World:
     def _read(self) -> None:
         self._buf.clear()
         pymunk.batch.get_space_bodies(self.space, self._fields, self._buf)
-        state = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(-1, 4)[:self._n_dyn]
-        self.pos, self.vel = state[:, :2], state[:, 2:]
+        # dynamic bodies come first, in the order they were added (statics follow); copy, since the
+        # batch buffer is reused by the next read
+        self.state = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(-1, 4)[:self._n_dyn].copy()
+        self.pos, self.vel = self.state[:, :2], self.state[:, 2:]
         for obj in self.rigid:            # rigid bodies: batch gives their centre; angle read directly
             obj.angle = obj.body.angle
 
@@ -324,8 +341,20 @@ class World:
         out[moving] = self.pos[soft.dyn_index[moving]]
         return out
 
+    def push_robot(self, velocity) -> None:
+        """Set every robot point's velocity (tests and demos: an external shove)."""
+        v = (float(velocity[0]), float(velocity[1]))
+        for b in self._robot_bodies:
+            b.velocity = v
+        self._read()
+
     def finite(self) -> bool:
         return bool(np.isfinite(self.pos).all() and np.isfinite(self.vel).all())
+
+
+# pymunk's DampedSpring.rest_length property costs ~0.7 us (a Python frame around this C setter);
+# an env step sets every actuated spring, so call Chipmunk directly (~0.15 us).
+_set_rest_length = _cp.cpDampedSpringSetRestLength
 
 
 def _min_distance(a: np.ndarray, b: np.ndarray) -> float:

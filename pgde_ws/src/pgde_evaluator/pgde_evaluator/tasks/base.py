@@ -53,6 +53,9 @@ class VoxelEnv(gym.Env):
         n_act = self.sim.n_actuators
         self.action_space = gym.spaces.Box(sim.ACTION_LOW, sim.ACTION_HIGH, (n_act,), np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.obs_size(self.n_points),), np.float32)
+        self._mean_w = np.full(self.n_points, 1.0 / self.n_points)
+        self._cache()
+        self._start_pose()
         self._start_state()
 
     # ---- subclass interface ------------------------------------------------------------------------
@@ -75,14 +78,16 @@ class VoxelEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.sim = self._make_sim()
+        self._cache()
+        self._start_pose()
         self._start_state()
         return self._observe(), {}
 
     def step(self, action):
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(self.action_space.shape),
-                    sim.ACTION_LOW, sim.ACTION_HIGH)
-        self.sim.step(a)
-        if not self.sim.finite():        # never seen in the stability sweep; end cleanly if it happens
+        a = np.array(action, dtype=np.float64).reshape(self.action_space.shape)
+        self.sim.step(np.clip(a, sim.ACTION_LOW, sim.ACTION_HIGH, out=a))
+        self._cache()
+        if not np.isfinite(self._c).all():   # never seen in the stability sweep; fail loudly if it happens
             raise FloatingPointError(f'{self.task}: simulation became non-finite at t={self.sim.time:.3f}')
         reward, terminated = self._reward()
         return self._observe(), float(reward), bool(terminated), False, {}
@@ -98,22 +103,30 @@ class VoxelEnv(gym.Env):
         return sim.World(self.body, self.world.start_voxel, terrain_boxes=self._terrain_boxes,
                          soft_objects=self.world.soft_objects(), rigid_objects=self.world.rigid_boxes())
 
+    def _start_pose(self) -> None:
+        p0 = self.sim.pos0[self.sim.robot.sl]
+        self._r0 = p0 - p0.mean(0)
+
+    def _cache(self) -> None:
+        """Robot state of this step, computed once: mean of x, y, vx, vy in one product."""
+        self._r = self.sim.state[self.sim.robot.sl]
+        self._c = self._mean_w @ self._r
+
     def com(self) -> np.ndarray:
-        return self.sim.robot_pos().mean(0)
+        return self._c[:2]
 
     def vel_com(self) -> np.ndarray:
-        return self.sim.robot_vel().mean(0)
+        return self._c[2:]
 
     def rel_pos(self) -> np.ndarray:
-        p = self.sim.robot_pos()
-        return (p - p.mean(0)).T.ravel()
+        return (self._r[:, :2] - self._c[:2]).T.ravel()
 
     def ort(self) -> float:
         """Best-fit rotation of the points about the centre of mass relative to the start pose."""
-        p, p0 = self.sim.robot_pos(), self.sim.pos0[self.sim.robot.sl]
-        r, r0 = p - p.mean(0), p0 - p0.mean(0)
-        cross = float(np.sum(r0[:, 0] * r[:, 1] - r0[:, 1] * r[:, 0]))
-        dot = float(np.sum(r0 * r))
+        r = self._r[:, :2] - self._c[:2]
+        r0 = self._r0
+        cross = float(r0[:, 0] @ r[:, 1] - r0[:, 1] @ r[:, 0])
+        dot = float(r0[:, 0] @ r[:, 0] + r0[:, 1] @ r[:, 1])
         return math.atan2(cross, dot) % TWO_PI
 
     def floor(self) -> np.ndarray:
