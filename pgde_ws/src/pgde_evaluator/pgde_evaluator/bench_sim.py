@@ -4,7 +4,8 @@
     python -m pgde_evaluator.bench_sim --stability 1000     # non-finite states over N random bodies
 
 Each figure is the median of ``--runs`` runs of ``--steps`` env steps through ``gymnasium.make`` (the
-wrappers PPO sees), actions drawn beforehand so that only the env is timed.  With --json the last line
+wrappers PPO sees; resets at episode ends included), actions drawn beforehand so that only the env is
+timed.  Time is this process's CPU time (one thread), so figures from a shared machine stay comparable.  With --json the last line
 is one JSON object: {"<task>": steps/s of the full mixed 5x5 body, "<task>/<body>": steps/s, ...,
 "substeps": physics substeps per env step}.
 """
@@ -39,12 +40,12 @@ def steps_per_second(task: str, body: np.ndarray, steps: int, seed: int = 0) -> 
     env.reset(seed=seed)
     actions = np.random.default_rng(seed).uniform(sim.ACTION_LOW, sim.ACTION_HIGH,
                                                   (steps, env.action_space.shape[0])).astype(np.float32)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for a in actions:
         _, _, terminated, truncated, _ = env.step(a)
         if terminated or truncated:
             env.reset()
-    return steps / (time.perf_counter() - t0)
+    return steps / (time.process_time() - t0)
 
 
 def stability(n_bodies: int, tasks, seed: int = 0) -> dict:

@@ -163,3 +163,26 @@ def rollout(env, controller, seed: int, should_cancel: Optional[CancelFn] = None
         total += float(reward)
         done = terminated or truncated
     return total
+
+
+class RandomController:
+    """Uniform random actions in the task's box (seeded): the baseline a trained controller must beat."""
+
+    def __init__(self, action_space, seed: int):
+        self.space, self.seed = action_space, seed
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self):
+        self.rng = np.random.default_rng(self.seed)
+
+    def __call__(self, obs):
+        return self.rng.uniform(self.space.low, self.space.high).astype(np.float32)
+
+
+def random_policy_return(body, task: str = DEFAULT_TASK, seed: int = 0, episodes: int = 2) -> float:
+    """Mean return of uniform random actions on ``episodes`` seeded episodes."""
+    env = make_env(check_valid(body), task, SimClock())
+    returns = [rollout(env, RandomController(env.action_space, seed32(seed, i)), seed32(seed, i))
+               for i in range(episodes)]
+    env.close()
+    return float(np.mean(returns))

@@ -230,6 +230,9 @@ class World:
 
         self._buf = pymunk.batch.Buffer()
         self._fields = pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY
+        self._view = self._view_ptr = None
+        space.step(0.0)                   # once through pymunk: it checks every body's mass/moment
+        self._cp_space = space._space
         self.time = 0.0
         self._read()
         self.pos0 = self.pos.copy()
@@ -309,20 +312,24 @@ class World:
 
     def step(self, action: np.ndarray) -> None:
         """Advance one env step with ``action`` (already clipped to [0.6, 1.6], one per actuator)."""
-        ratio = np.clip(self._act_matrix @ action, self._act_low, self._act_high)
+        ratio = np.minimum(np.maximum(self._act_matrix @ action, self._act_low), self._act_high)
         for spring, rest in zip(self._act_springs, (self._act_rest * ratio).tolist()):
             _set_rest_length(spring, rest)
         for _ in range(SUBSTEPS):
-            self.space.step(_SUBSTEP_DT)
+            _space_step(self._cp_space, _SUBSTEP_DT)
         self.time += ENV_DT
         self._read()
 
     def _read(self) -> None:
         self._buf.clear()
         pymunk.batch.get_space_bodies(self.space, self._fields, self._buf)
-        # dynamic bodies come first, in the order they were added (statics follow); copy, since the
-        # batch buffer is reused by the next read
-        self.state = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(-1, 4)[:self._n_dyn].copy()
+        # Dynamic bodies come first, in the order they were added (statics follow).  The batch array
+        # keeps its memory across clear(), so the numpy view is made once (again only if it moved);
+        # the state is copied because the next read overwrites that memory.
+        if self._view is None or self._buf._float_arr.arr != self._view_ptr:
+            self._view_ptr = self._buf._float_arr.arr
+            self._view = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(-1, 4)[:self._n_dyn]
+        self.state = self._view.copy()
         self.pos, self.vel = self.state[:, :2], self.state[:, 2:]
         for obj in self.rigid:            # rigid bodies: batch gives their centre; angle read directly
             obj.angle = obj.body.angle
@@ -355,6 +362,9 @@ class World:
 # pymunk's DampedSpring.rest_length property costs ~0.7 us (a Python frame around this C setter);
 # an env step sets every actuated spring, so call Chipmunk directly (~0.15 us).
 _set_rest_length = _cp.cpDampedSpringSetRestLength
+# Likewise Space.step's Python wrapper (body checks, post-step callbacks: none used here) costs more
+# than a small step itself; World calls pymunk's Space.step once, then Chipmunk's directly.
+_space_step = _cp.cpSpaceStep
 
 
 def _min_distance(a: np.ndarray, b: np.ndarray) -> float:

@@ -134,3 +134,19 @@ def test_actions_are_clipped():
     env.reset(seed=0)
     b = env.step(np.full(10, 1.6))[0]
     np.testing.assert_array_equal(a, b)
+
+
+def test_floor_observation_sees_the_steps_below():
+    env = make('DownStepper-v0')
+    env.reset(seed=0)
+    u = env.unwrapped
+    x, y = u.com()
+    floor = u.floor()
+    # start: columns -2..8 around x_com = 0.35; off-world columns see nothing (clipped 0.5); the top
+    # step (top 1.0) lies y - 1.0 below
+    assert floor.shape == (11,)
+    np.testing.assert_allclose(floor[:2], 0.5)
+    np.testing.assert_allclose(floor[2:], y - 1.0)
+    u._c = np.array([2.05, 0.95, 0.0, 0.0])          # above column 20 (top 1.0, right of it 0.9)
+    f = u.floor()
+    assert f[5] == pytest.approx(0.5) and f[6] == pytest.approx(0.05) and f[0] == pytest.approx(0.5)

@@ -47,7 +47,9 @@ class VoxelEnv(gym.Env):
         self.render_mode = render_mode
         self.world: TaskWorld = load_world(self.task)
         self._terrain_boxes = self.world.terrain_boxes()
-        self._surface_tops = self.world.surface_tops()
+        tops = self.world.surface_tops()
+        pad = np.full((FLOOR_COLUMNS, tops.shape[1]), -np.inf)
+        self._padded_tops = np.concatenate([pad, tops, pad])
         self.sim = self._make_sim()
         self.n_points = len(self.sim.robot.mesh.points)
         n_act = self.sim.n_actuators
@@ -130,14 +132,13 @@ class VoxelEnv(gym.Env):
         return math.atan2(cross, dot) % TWO_PI
 
     def floor(self) -> np.ndarray:
-        x, y = self.com()
-        col = int(math.floor(x / sim.VOXEL))
-        cols = np.arange(col - FLOOR_COLUMNS // 2, col + FLOOR_COLUMNS // 2 + 1)
-        inside = (cols >= 0) & (cols < self._surface_tops.shape[0])
-        tops = self._surface_tops[np.clip(cols, 0, self._surface_tops.shape[0] - 1)]
+        x, y = self._c[0], self._c[1]
+        # surface tops padded with FLOOR_COLUMNS empty columns each side: columns off the world see none
+        half = FLOOR_COLUMNS // 2
+        col = min(max(int(math.floor(x / sim.VOXEL)), -half - 1), self.world.width + half)
+        tops = self._padded_tops[col - half + FLOOR_COLUMNS:col + half + 1 + FLOOR_COLUMNS]
         below = np.where(tops <= y, tops, -np.inf).max(1)
-        below[~inside] = -np.inf
-        return np.clip(y - below, 0.0, FLOOR_CLIP)
+        return np.minimum(np.maximum(y - below, 0.0), FLOOR_CLIP)
 
 
 def flipped(ort: float, margin: float = 0.0) -> bool:
