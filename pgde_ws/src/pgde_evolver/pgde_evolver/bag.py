@@ -62,8 +62,10 @@ def read_records(path: str | os.PathLike) -> Tuple[List[Tuple[str, int, bytes]],
                         continue  # not one of ours: never decoded
                     out.append((channel.topic, record.log_time, bytes(record.data)))
         except Exception as exc:  # McapError, struct.error, zstd/CRC errors...: damage here; keep the rest
-            error = (f'{path}: bag is truncated or corrupt after {len(out)} readable messages '
-                     f'(byte {f.tell()} of {path.stat().st_size}): {type(exc).__name__}: {str(exc) or "end of file"}')
+            size, at = path.stat().st_size, f.tell()
+            why = ('it ends without the footer: the writer was killed or never closed' if at >= size
+                   else f'damaged at byte {at} of {size}: {type(exc).__name__}: {exc}')
+            error = f'{path}: bag is truncated or corrupt after {len(out)} readable messages ({why})'
     return out, error
 
 

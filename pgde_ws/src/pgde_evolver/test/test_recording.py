@@ -107,7 +107,8 @@ def test_truncated_or_corrupt_bag_yields_complete_generations(recorded, tmp_path
         seen_counts.add(n)
     assert seen_counts >= set(range(len(full)))  # every prefix of generations was seen
     damaged = bytearray(data)
-    damaged[len(data) // 2] ^= 0xFF
+    mid = len(data) // 2
+    damaged[mid:mid + 64] = bytes(b ^ 0xFF for b in damaged[mid:mid + 64])  # spans a record's data for sure
     (tmp_path / 'bad.mcap').write_bytes(damaged)
     contents = read_run(tmp_path / 'bad.mcap')
     assert contents.error and 0 < len(contents.summaries) < len(full)
