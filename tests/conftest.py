@@ -56,3 +56,18 @@ def processes(tmp_path):
         proc.stop()
     if killed:
         clean_shm()
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Print (and save) the reliability table that the fault, fuzz and soak tests filled."""
+    import os
+    from pathlib import Path
+    from ros_testing import RELIABILITY_ROWS, reliability_table
+    if not RELIABILITY_ROWS:
+        return
+    table = reliability_table()
+    terminalreporter.write_sep('=', 'reliability table (README: Reliability)')
+    terminalreporter.write_line(table)
+    path = Path(os.environ.get('PGDE_RELIABILITY_TABLE', 'pgde_runs/reliability-table.md'))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(table + '\n')

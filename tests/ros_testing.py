@@ -28,3 +28,18 @@ def read_bag_topics(path):
         for conn, _t, raw in reader.messages():
             out.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
     return out
+
+
+# Rows of the README's reliability table: (category, what was tried, what survived), filled by
+# the fault, fuzz and soak tests as they pass and printed at the end of the session.
+RELIABILITY_ROWS = []
+
+
+def record_reliability(category, tried, outcome):
+    RELIABILITY_ROWS.append((category, tried, outcome))
+
+
+def reliability_table():
+    lines = ['| kind | what was tried | what survived |', '|---|---|---|']
+    lines += [f'| {c} | {t} | {o} |' for c, t, o in RELIABILITY_ROWS]
+    return '\n'.join(lines)

@@ -11,7 +11,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from pgde_core.processes import wait_for
 from pgde_interfaces.msg import Generation
 
-from ros_testing import TESTS_DIR, read_bag_topics, ros2_run, ros_args
+from ros_testing import TESTS_DIR, read_bag_topics, record_reliability, ros2_run, ros_args
 
 SMALL_RUN = dict(population_size=4, offspring_per_generation=4, seed=3, spawn_local=False, report=False,
                  discovery_wait_s=20.0, feedback_timeout_s=20.0)
@@ -102,11 +102,13 @@ def test_killed_evaluator_mid_goal(processes, tmp_path):
     by_id = {e.body.id: e for e in evaluations}
     assert by_id[lost_body].evaluator == '/pgde/survivor', 'the lost goal was re-sent and finished'
     assert 're-sending' in evolver.output()
+    record_reliability('fault', 'an evaluator killed (SIGKILL) mid-goal',
+                       'goal re-sent to the other evaluator; run complete, 10 evaluations, each once')
 
 
 def test_killed_evolver_resumes_to_the_same_population(processes, tmp_path):
     from pgde_evolver.bag import read_run
-    external(processes, 'steady', delay=0.2)
+    steady = external(processes, 'steady', delay=0.2)
     run = dict(method='ga', budget=20)
     victim = start_evolver(processes, tmp_path, run_id='victim', **run)
     bag = bag_of(tmp_path, 'victim')
@@ -115,12 +117,18 @@ def test_killed_evolver_resumes_to_the_same_population(processes, tmp_path):
     victim.proc.wait(10)
     partial = read_run(bag)
     assert partial.summaries[-1].evaluations_used < 20, 'killed before the end'
+    in_bag = len(read_bag_topics(bag)['/pgde/evaluations'])
+    goals_before = steady.output().count('goal ')
 
     finish(start_evolver(processes, tmp_path, name='resumed', resume=str(bag), **run))
     resumed_bag = tmp_path / 'victim.resume1.mcap'
     evaluations, gens = check_complete(read_bag_topics(resumed_bag), 20)
+    assert steady.output().count('goal ') - goals_before == 20 - in_bag, 'what the bag holds is not re-evaluated'
 
     finish(start_evolver(processes, tmp_path, name='reference', run_id='reference', **run))
     _, ref_gens = check_complete(read_bag_topics(bag_of(tmp_path, 'reference')), 20)
     assert [m.id for m in gens[-1].population] == [m.id for m in ref_gens[-1].population]
     assert list(gens[-1].population_fitness) == list(ref_gens[-1].population_fitness)
+    record_reliability('fault', f'the evolver killed (SIGKILL) after {partial.summaries[-1].evaluations_used}/20 '
+                       'evaluations, then resume:=<bag>', 'resumed run complete, nothing re-evaluated, final '
+                       'population identical to an uninterrupted run')

@@ -1,0 +1,35 @@
+"""A generate_offspring server that takes a request and never answers (a generator that hangs
+or dies mid-request).  Prints 'request' when one arrives, so a test can kill it right then."""
+
+import sys
+import time
+
+import rclpy
+from rclpy.executors import MultiThreadedExecutor
+
+from pgde_interfaces.srv import GenerateOffspring
+
+
+def main():
+    rclpy.init()
+    node = rclpy.create_node('generator', namespace='/pgde')
+
+    def stall(request, response):
+        print(f'request generation {request.generation}', flush=True)
+        time.sleep(3600)
+        return response
+
+    node.create_service(GenerateOffspring, 'generate_offspring', stall)
+    executor = MultiThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown(timeout_sec=1)
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())
