@@ -107,12 +107,19 @@ def test_killed_evaluator_mid_goal(processes, tmp_path):
 
 
 def test_killed_evolver_resumes_to_the_same_population(processes, tmp_path):
-    from pgde_evolver.bag import read_run
+    from pgde_evolver.bag import BagError, read_run
     steady = external(processes, 'steady', delay=0.2)
     run = dict(method='ga', budget=20)
     victim = start_evolver(processes, tmp_path, run_id='victim', **run)
     bag = bag_of(tmp_path, 'victim')
-    assert wait_for(lambda: bag.exists() and len(read_run(bag).summaries) >= 2, RUN_TIMEOUT_S), victim.output()
+
+    def two_generations_recorded():
+        try:
+            return len(read_run(bag).summaries) >= 2
+        except (OSError, BagError):  # not yet created, or nothing complete in it yet
+            return False
+
+    assert wait_for(two_generations_recorded, RUN_TIMEOUT_S), victim.output()
     victim.signal(signal.SIGKILL)
     victim.proc.wait(10)
     partial = read_run(bag)
