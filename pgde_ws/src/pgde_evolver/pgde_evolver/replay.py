@@ -30,7 +30,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--namespace', default='/pgde',
                    help='namespace to publish under, replacing the recorded /pgde (default /pgde)')
     p.add_argument('--wait-for-subscribers', type=float, default=3.0, metavar='S',
-                   help='wait up to S seconds for a subscriber before publishing (default 3)')
+                   help='wait up to S seconds for subscribers on every topic before publishing (default 3)')
     return p
 
 
@@ -53,7 +53,9 @@ def republish(records, rate: float, namespace: str, wait_s: float, log=print) ->
             qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
             publishers[topic] = node.create_publisher(cls, ns + topic[len('/pgde'):], qos)
         deadline = time.monotonic() + wait_s
-        while time.monotonic() < deadline and not any(p.get_subscription_count() for p in publishers.values()):
+        # Volatile topics lose what is published before a subscriber matches: wait for every topic to
+        # have one, or for the deadline (a subscriber of only some topics costs the whole wait).
+        while time.monotonic() < deadline and not all(p.get_subscription_count() for p in publishers.values()):
             rclpy.spin_once(node, timeout_sec=0.05)
         start_wall, start_log = time.monotonic(), (records[0][1] if records else 0)
         for topic, log_time, data in records:
