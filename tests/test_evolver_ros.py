@@ -124,7 +124,7 @@ def test_killed_evolver_resumes_to_the_same_population(processes, tmp_path):
     victim.proc.wait(10)
     partial = read_run(bag)
     assert partial.summaries[-1].evaluations_used < 20, 'killed before the end'
-    in_bag = len(read_bag_topics(bag)['/pgde/evaluations'])
+    in_bag = len(partial.evaluations)  # rosbags needs the footer a killed writer never wrote
     goals_before = steady.output().count('goal ')
 
     finish(start_evolver(processes, tmp_path, name='resumed', resume=str(bag), **run))

@@ -27,7 +27,8 @@ from pgde_interfaces.msg import Evaluation, Generation, MorphologyBatch
 
 from . import messages
 from .config import PARAMETERS, EvolutionConfig
-from .loop import RunState, default_run_id, run_evolution
+from .bag import read_run
+from .loop import default_run_id, run_evolution
 from .recording import BagRecorder, default_bag_path, resumed_bag_path
 from .ros_clients import EvaluatorPool, GeneratorClient
 
@@ -130,10 +131,14 @@ class EvolverNode(Node):
         out_dir = Path(opts['output_dir']).expanduser().resolve()
         resume = None
         if opts['resume']:
-            resume = RunState.from_bag(opts['resume'], cfg)
-            cfg.run_id = resume.run_id
+            # The run goes on with the parameters it was recorded with; the node's own
+            # parameters (output_dir, evaluator handling, ...) still apply.
+            contents = read_run(opts['resume'])
+            cfg = self.config = contents.config()
+            resume = contents.resume_state(cfg)
             self.get_logger().info(f'resuming {resume.run_id} after generation {resume.generation} '
-                                   f'({resume.evaluations_used}/{cfg.budget} evaluations in the bag)')
+                                   f'({resume.evaluations_used}/{cfg.budget} evaluations in the bag'
+                                   + (f'; {contents.error}' if contents.error else '') + ')')
         cfg.run_id = cfg.run_id or default_run_id(cfg)
         log_dir = out_dir / f'{cfg.run_id}_logs'
 
