@@ -85,7 +85,7 @@ def test_external_evaluator_and_replay(ros_node, processes, tmp_path):
 
     ros_node.create_subscription(Generation, '/pgde/generation', on_generation, 100)
     replay = processes.start(ros2_run('pgde_evolver', 'replay', str(bag_of(tmp_path, 'ext')), '--rate', '0',
-                                      '--wait-subscribers', '1'), 'replay')
+                                      '--wait-for-subscribers', '10'), 'replay')
     assert done.wait(60), replay.output()
     assert got[:len(gens)] == [g.index for g in gens]
 
@@ -139,3 +139,20 @@ def test_killed_evolver_resumes_to_the_same_population(processes, tmp_path):
     record_reliability('fault', f'the evolver killed (SIGKILL) after {partial.summaries[-1].evaluations_used}/20 '
                        'evaluations, then resume:=<bag>', 'resumed run complete, nothing re-evaluated, final '
                        'population identical to an uninterrupted run')
+
+
+def test_one_command_starts_and_stops_local_nodes(processes, tmp_path):
+    """No evaluator or generator on the graph: the evolver starts its own, runs, reports, stops them."""
+    import re
+    import psutil
+    evolver = start_evolver(processes, tmp_path, method='pgde', budget=8, run_id='local', spawn_local=True,
+                            local_evaluators=2, evaluator_mode='open_loop', discovery_wait_s=2.0, report=True)
+    out = finish(evolver, timeout=400)
+    pids = [int(p) for p in re.findall(r'\(pid (\d+)\)', out)]
+    assert len(pids) == 3, out  # two evaluators and a generator
+    assert not any(psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE for p in pids)
+    evaluations, gens = check_complete(read_bag_topics(bag_of(tmp_path, 'local')), 8)
+    assert {e.evaluator for e in evaluations} <= {'/pgde/evaluator_0', '/pgde/evaluator_1'}
+    report = tmp_path / 'local_report'
+    pngs = sorted(report.glob('*.png'))
+    assert pngs and all(p.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' for p in pngs), list(report.iterdir())

@@ -7,7 +7,7 @@
 #   --ros-args --params-file .../paper.yaml -p task:=pgde/UpStepper-v0 -p budget:=150
 # Methods of Tables I-II: method:=pgde | cdmeo | ga | pgde-no-conf | pgde-fixed-ratio | pgde-binary
 # (5 seeds each in the paper: seed:=0..4).
-/**:
+/**/evolver:
   ros__parameters:
     method: pgde
     task: pgde/BridgeWalker-v0
@@ -24,6 +24,6 @@
     mutation_rate: 0.1            # EvoGym GA
     binary_top_fraction: 0.5      # cdmeo / pgde-binary labels
     train_steps: 50000            # PPO steps per evaluation
-    record_dir: pgde_runs
-    # Evaluator parameter (pgde_evaluator node): the paper's PPO evaluation.
-    mode: ppo
+    output_dir: pgde_runs
+    # Local evaluators (started when none is on the graph) use the paper's PPO evaluation.
+    evaluator_mode: ppo

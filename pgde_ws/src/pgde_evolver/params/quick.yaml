@@ -1,8 +1,7 @@
-# Quick real run (the default main job): PGDE on Walker-v0, 60 evaluations with the evaluator's
-# cheap open-loop mode; meant to finish within 10 minutes on 2 cores.
+# The default main job (./run.sh): a short real PGDE run on Walker-v0 that finishes within
+# 10 minutes on 2 cores.
 #   ros2 run pgde_evolver evolver --ros-args --params-file $(ros2 pkg prefix pgde_evolver)/share/pgde_evolver/params/quick.yaml
-# `/**` matches every node, so the evaluator and generator the evolver starts see the same file.
-/**:
+/**/evolver:
   ros__parameters:
     method: pgde
     task: pgde/Walker-v0
@@ -17,6 +16,6 @@
     eta: 0.1                      # paper default
     epsilon: 0.001                # paper default
     train_steps: 0                # 0 = the evaluator's default budget for its mode
-    record_dir: pgde_runs
-    # Evaluator parameter (pgde_evaluator node): the cheap open-loop gait fit, not the paper's PPO.
-    mode: open_loop
+    output_dir: pgde_runs
+    # Local evaluators (started when none is on the graph) use this mode.
+    evaluator_mode: open_loop

@@ -178,9 +178,9 @@ class EvolverNode(Node):
             self.get_logger().info(f'{pool.resent_goals} goals were re-sent after an evaluator was lost')
         print(f'bag: {bag_path}')
         if opts['report']:
-            from .report import write_report
+            from . import report
             report_dir = out_dir / f'{cfg.run_id}_report'
-            write_report(bag_path, report_dir)
+            report.main([str(bag_path), '--out', str(report_dir), '--gif-mode', opts['evaluator_mode']])
             print(f'report: {report_dir}')
         return result
 
