@@ -24,5 +24,6 @@ setup(
         'evolver = pgde_evolver.node:main',
         'replay = pgde_evolver.replay:main',
         'report = pgde_evolver.report:main',
+        'bench = pgde_evolver.bench:main',
     ]},
 )

@@ -1,0 +1,435 @@
+"""`ros2 run pgde_evolver bench`: the paper's comparison (Table I) and ablation (Table II), one command.
+
+    bench --preset quick|paper|<path.yaml> [--out DIR] [--workers N] [--json]
+          [--methods M ...] [--tasks T ...] [--seeds S ...] [--sweep-pm 0.3,0.5,0.7] [--sweep-eps-eta]
+          [--report-dir DIR] [--report-only]
+
+Runs methods x tasks x seeds at equal budgets (the preset says which: params/bench-*.yaml),
+in a pool of ``--workers`` processes (spawn, one torch thread each).  A run is one
+in-process :func:`run_evolution`: evaluate_batch calls pgde_evaluator's evaluate_body
+serially, generate is an in-process OffspringGenerator (one per worker), and a BagRecorder
+writes ``<out>/<task>/<method>/seed<k>.mcap``.  Resumable: a run whose bag holds its whole
+budget is not run again; a partial bag (killed bench) is continued from its last complete
+generation (RunState.from_bag).  Then the tables and plots (bench_report) are written to
+``<out>/report`` (or --report-dir), and --json prints {"task": {"method": [best per seed]}}
+as the last line.
+
+The bench stays in-process.  To spread evaluations over ROS evaluators instead, run the
+evolver node once per run (``ros2 run pgde_evolver evolver --ros-args -p method:=... -p
+seed:=...``) against the evaluators on the graph; their bags feed the same report
+(``bench --report-only --out DIR`` reads any ``DIR/<task>/<method>/seed<k>.mcap``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing
+import os
+import re
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence
+
+import yaml
+
+from .config import METHODS, EvolutionConfig
+
+PRESETS = ('quick', 'paper')
+TASK_PREFIX = 'pgde/'
+# Parameters that name a run rather than define it: a bag differing only in these is the same run.
+NAMING_PARAMETERS = ('run_id', 'record_dir')
+BAG_NAME = re.compile(r'^seed(\d+)\.mcap$')
+
+
+# ---------------------------------------------------------------------------------------------
+# Presets and run specifications.
+
+def preset_path(name: str) -> Path:
+    """params/bench-<name>.yaml (installed share dir, else the source tree), or a path to a YAML file."""
+    if name not in PRESETS:
+        return Path(name)
+    file = f'bench-{name}.yaml'
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        try:
+            installed = Path(get_package_share_directory('pgde_evolver')) / 'params' / file
+            if installed.is_file():
+                return installed
+        except (PackageNotFoundError, OSError):
+            pass
+    except ImportError:
+        pass
+    return Path(__file__).resolve().parent.parent / 'params' / file
+
+
+def load_preset(name: str) -> dict:
+    path = preset_path(name)
+    if not path.is_file():
+        raise ValueError(f'no preset {name!r}: {path} is not a file (presets: {", ".join(PRESETS)} or a YAML path)')
+    preset = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(preset, dict):
+        raise ValueError(f'{path}: a preset is a YAML mapping')
+    known = {'seeds', 'budget', 'evaluator', 'evolution', 'workers', 'comparison', 'ablation', 'sweep_pm',
+             'sweep_eps_eta', 'generator'}
+    unknown = sorted(set(preset) - known)
+    if unknown:
+        raise ValueError(f'{path}: unknown preset key(s) {", ".join(unknown)}; known: {", ".join(sorted(known))}')
+    for group in ('comparison', 'ablation'):
+        for key in ('tasks', 'methods'):
+            preset.setdefault(group, {}).setdefault(key, [])
+        for m in preset[group]['methods']:
+            if m not in METHODS:
+                raise ValueError(f'{path}: {group} method {m!r} unknown; known: {", ".join(METHODS)}')
+    preset['source'] = str(path)
+    return preset
+
+
+def task_id(task: str) -> str:
+    return task if task.startswith(TASK_PREFIX) else TASK_PREFIX + task
+
+
+def short_task(task: str) -> str:
+    return task[len(TASK_PREFIX):] if task.startswith(TASK_PREFIX) else task
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: ``label`` names the bag folder (a method, or a method with overridden parameters)."""
+    task: str           # short name, e.g. 'Walker-v0'
+    label: str
+    method: str
+    seed: int
+    overrides: tuple = ()   # ((parameter, value), ...) on top of the preset's evolution settings
+    group: str = 'comparison'
+
+    def bag_path(self, out: Path) -> Path:
+        return Path(out) / self.task / self.label / f'seed{self.seed}.mcap'
+
+
+def budget_for(preset: dict, task: str) -> int:
+    budget = preset.get('budget', {})
+    if isinstance(budget, int):
+        return budget
+    return int(budget.get(task, budget.get('default', EvolutionConfig.budget)))
+
+
+def run_config(preset: dict, spec: RunSpec, out: Path) -> EvolutionConfig:
+    evaluator = preset.get('evaluator', {})
+    values = dict(preset.get('evolution') or {})
+    values.update(dict(spec.overrides))
+    values.update(method=spec.method, task=task_id(spec.task), seed=int(spec.seed),
+                  budget=budget_for(preset, spec.task), train_steps=int(evaluator.get('steps') or 0),
+                  run_id=f'{spec.label}-{spec.task}-s{spec.seed}',
+                  record_dir=str(spec.bag_path(out).parent))
+    return EvolutionConfig.from_dict(values)
+
+
+def _fmt_value(v: float) -> str:
+    return f'{v:g}'
+
+
+def sweep_label(base: str, overrides: Dict[str, float], defaults: EvolutionConfig) -> str:
+    """Label of a sweep run; a point equal to the base method's own settings is that method's run."""
+    changed = {k: v for k, v in overrides.items() if not math.isclose(float(v), float(getattr(defaults, k)))}
+    if not changed:
+        return base
+    names = {'p_m0': 'pm', 'epsilon': 'eps', 'eta': 'eta'}
+    return 'pgde-' + '-'.join(f'{names[k]}{_fmt_value(v)}' for k, v in overrides.items())
+
+
+def run_specs(preset: dict, methods: Optional[Sequence[str]] = None, tasks: Optional[Sequence[str]] = None,
+              seeds: Optional[Sequence[int]] = None, sweep_pm: Optional[Sequence[float]] = None,
+              sweep_eps_eta: bool = False) -> List[RunSpec]:
+    """Every run the preset (and the filters, and the sweep options) asks for, without repeats.
+
+    Seed-major order, so a bench stopped early has whole seeds of every method.
+    """
+    seeds = list(seeds if seeds is not None else preset.get('seeds', [0]))
+    keep_task = (lambda t: True) if not tasks else (lambda t: short_task(t) in {short_task(x) for x in tasks})
+    keep_method = (lambda m: True) if not methods else (lambda m: m in methods)
+    defaults = EvolutionConfig.from_dict(dict(preset.get('evolution') or {}))
+    cells = []  # (task, label, method, overrides, group)
+    for group in ('comparison', 'ablation'):
+        for task in preset[group]['tasks']:
+            for m in preset[group]['methods']:
+                if keep_task(task) and keep_method(m):
+                    cells.append((short_task(task), m, m, (), group))
+    if sweep_pm:
+        for task in (preset.get('sweep_pm') or {}).get('tasks', preset['ablation']['tasks']):
+            for p in sweep_pm:
+                label = sweep_label('pgde-fixed-ratio', {'p_m0': p}, defaults)
+                if keep_task(task):
+                    cells.append((short_task(task), label, 'pgde-fixed-ratio', (('p_m0', float(p)),), 'sweep_pm'))
+    if sweep_eps_eta:
+        grid = preset.get('sweep_eps_eta') or {}
+        for task in grid.get('tasks', []):
+            for eps in grid.get('epsilon', []):
+                for eta in grid.get('eta', []):
+                    over = {'epsilon': float(eps), 'eta': float(eta)}
+                    if keep_task(task):
+                        cells.append((short_task(task), sweep_label('pgde', over, defaults), 'pgde',
+                                      tuple(over.items()), 'sweep_eps_eta'))
+    specs, known = [], set()
+    for seed in seeds:
+        for task, label, method, over, group in cells:
+            if (task, label, seed) not in known:  # the same run asked by two groups is run once
+                known.add((task, label, seed))
+                specs.append(RunSpec(task, label, method, int(seed), over, group))
+    return specs
+
+
+# ---------------------------------------------------------------------------------------------
+# Finished, partial and missing runs.
+
+def _resume_number(path: Path) -> int:
+    m = re.search(r'\.resume(\d+)\.mcap$', path.name)
+    return int(m.group(1)) if m else 0
+
+
+def run_files(bag: Path) -> List[Path]:
+    """The run's bag and the files of interrupted resumes of it (seed<k>.resume<n>.mcap), oldest first."""
+    stem = bag.name[:-len('.mcap')]
+    files = [p for p in bag.parent.glob(f'{stem}.resume*.mcap') if re.fullmatch(rf'{stem}\.resume\d+\.mcap', p.name)]
+    return ([bag] if bag.exists() else []) + sorted(files, key=_resume_number)
+
+
+def _comparable(params: dict) -> dict:
+    return {k: v for k, v in params.items() if k not in NAMING_PARAMETERS}
+
+
+def run_status(spec: RunSpec, config: EvolutionConfig, out: Path):
+    """('done' | 'partial' | 'new', the most complete readable bag of the run or None, BagContents or None).
+
+    Raises ValueError when a bag of this run was recorded with other parameters.
+    """
+    from .bag import BagError, read_run
+    best = None
+    for path in run_files(spec.bag_path(out)):
+        try:
+            contents = read_run(path)
+        except BagError:
+            continue  # no RunInfo: the run died before its first message; start it again
+        if _comparable(contents.parameters) != _comparable(config.to_dict()):
+            diff = {k: (contents.parameters.get(k), v) for k, v in _comparable(config.to_dict()).items()
+                    if contents.parameters.get(k) != v}
+            raise ValueError(f'{path} was recorded with other parameters ('
+                             + ', '.join(f'{k}: {a!r} in the bag, {b!r} now' for k, (a, b) in diff.items())
+                             + '); delete it or use another --out')
+        used = contents.summaries[-1].evaluations_used if contents.summaries else 0
+        if best is None or used >= best[2]:
+            best = (path, contents, used)
+    if best is None:
+        return 'new', None, None
+    path, contents, used = best
+    return ('done' if used >= config.budget else 'partial'), path, contents
+
+
+# ---------------------------------------------------------------------------------------------
+# The worker: one run in-process.
+
+_GENERATOR = {}   # one OffspringGenerator per worker process (built on first use)
+
+
+def _init_worker():
+    import torch
+    torch.set_num_threads(1)  # one core per worker; also fixes the generator's answers (see generator.py)
+
+
+def make_evaluate_batch(task: str, mode: str, steps: Optional[int]):
+    """evaluate_batch for the loop: evaluate_body on each candidate in turn; a failure is a failed result."""
+    from pgde_evaluator.evaluation import evaluate_body
+
+    from .loop import EvalResult
+
+    def evaluate_batch(candidates, on_result=None):
+        results = []
+        for cand in candidates:
+            t0 = time.monotonic()
+            try:
+                outcome = evaluate_body(cand.body, task=task, mode=mode, steps=steps, seed=cand.seed)
+                result = EvalResult(cand, outcome.fitness, True, evaluator=f'bench/{mode}',
+                                    wall_time_s=outcome.wall_time_s, env_steps=outcome.env_steps)
+            except Exception as exc:  # a body the evaluator refuses, or a simulator failure
+                result = EvalResult(cand, math.nan, False, error=f'{type(exc).__name__}: {exc}',
+                                    evaluator=f'bench/{mode}', wall_time_s=time.monotonic() - t0)
+            results.append(result)
+            if on_result is not None:
+                on_result(result)
+        return results
+
+    return evaluate_batch
+
+
+def _generator(weights: Optional[str]):
+    if weights not in _GENERATOR:
+        from pgde_generator.generator import OffspringGenerator
+        _GENERATOR[weights] = OffspringGenerator(weights=weights)
+    return _GENERATOR[weights]
+
+
+def run_one(job: dict) -> dict:
+    """Run (or continue) one run; returns what the progress line and the report need, never raises."""
+    from .loop import RunState, run_evolution
+    from .recording import BagRecorder, resumed_bag_path
+    t0 = time.monotonic()
+    spec, config, out = job['spec'], EvolutionConfig.from_dict(job['config']), Path(job['out'])
+    bag = spec.bag_path(out)
+    info = dict(spec=spec, resumed=False, error='', best=math.nan)
+    try:
+        resume, path, copy_from = None, bag, None
+        if job.get('resume_from'):
+            copy_from = Path(job['resume_from'])
+            resume = RunState.from_bag(copy_from, config)
+            path, info['resumed'] = resumed_bag_path(bag), True
+        elif bag.exists():  # a bag without a readable run in it (died before RunInfo)
+            bag.unlink()
+        evaluator = job['evaluator']
+        evaluate = make_evaluate_batch(config.task, evaluator.get('mode', 'ppo'), evaluator.get('steps'))
+        generate = _generator(job.get('weights')).generate if config.settings.diffusion else None
+        versions = {'bench_evaluator': f'{evaluator.get("mode")} {evaluator.get("steps")} steps',
+                    'bench_preset': str(job.get('preset', ''))}
+        with BagRecorder(path, copy_from=copy_from) as recorder:
+            result = run_evolution(config, evaluate, generate, observers=[recorder], resume=resume,
+                                   progress=None, versions=versions)
+        if path != bag:  # the finished resume holds the whole run: it becomes the run's one bag
+            os.replace(path, bag)
+            for stale in run_files(bag)[1:]:
+                stale.unlink()
+        info['best'] = float(result.best_fitness)
+    except Exception as exc:  # one broken run must not stop the bench; it is reported and re-run next time
+        info['error'] = f'{type(exc).__name__}: {exc}'
+    info['wall_s'] = time.monotonic() - t0
+    return info
+
+
+# ---------------------------------------------------------------------------------------------
+# The bench.
+
+def _fmt_duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return '?'
+    seconds = int(round(seconds))
+    return f'{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}'
+
+
+@dataclass
+class BenchPlan:
+    specs: List[RunSpec]
+    jobs: List[dict] = field(default_factory=list)
+    done: List[RunSpec] = field(default_factory=list)
+    errors: List[str] = field(default_factory=list)
+
+
+def plan(preset: dict, specs: Sequence[RunSpec], out: Path, weights: Optional[str]) -> BenchPlan:
+    result = BenchPlan(list(specs))
+    for spec in specs:
+        config = run_config(preset, spec, out)
+        try:
+            status, path, _ = run_status(spec, config, out)
+        except ValueError as exc:
+            result.errors.append(str(exc))
+            continue
+        if status == 'done':
+            result.done.append(spec)
+            continue
+        result.jobs.append(dict(spec=spec, config=config.to_dict(), out=str(out), evaluator=preset.get('evaluator', {}),
+                                weights=weights, preset=preset.get('source', ''),
+                                resume_from=str(path) if status == 'partial' else None))
+    return result
+
+
+def run_bench(preset: dict, specs: Sequence[RunSpec], out: Path, workers: int, weights: Optional[str] = None,
+              log=print) -> List[dict]:
+    """Run every spec not finished yet in ``workers`` processes; one line per finished run."""
+    todo = plan(preset, specs, out, weights)
+    for err in todo.errors:
+        log(f'bench: skipped: {err}')
+    total, jobs = len(todo.specs), todo.jobs
+    resumed = sum(1 for j in jobs if j['resume_from'])
+    log(f'bench: {total} runs, {len(todo.done)} finished already, {len(jobs)} to run'
+        + (f' ({resumed} resumed from partial bags)' if resumed else '') + f', {workers} worker(s), bags in {out}')
+    if not jobs:
+        return []
+    t0, finished, infos = time.monotonic(), len(todo.done), []
+    ctx = multiprocessing.get_context('spawn')
+    with ctx.Pool(min(workers, len(jobs)), initializer=_init_worker, maxtasksperchild=None) as pool:
+        for n, info in enumerate(pool.imap_unordered(run_one, jobs), start=1):
+            infos.append(info)
+            finished += 1
+            elapsed = time.monotonic() - t0
+            eta = elapsed / n * (len(jobs) - n)
+            s = info['spec']
+            what = f'FAILED ({info["error"]})' if info['error'] else f'best {info["best"]:9.4f}'
+            log(f'{s.task:<24} {s.label:<18} seed {s.seed:<3} {what} | {_fmt_duration(info["wall_s"])}'
+                + (' (resumed)' if info['resumed'] else '') + f' | {finished}/{total} done | ETA {_fmt_duration(eta)}')
+    return infos
+
+
+def _csv(kind):
+    def parse(text):
+        try:
+            return [kind(x) for x in text.split(',') if x.strip()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'expected comma-separated {kind.__name__} values, got {text!r}')
+    return parse
+
+
+def _parser():
+    p = argparse.ArgumentParser(prog='bench', description=__doc__.split('\n\n')[0],
+                                epilog='In-process only: for ROS-evaluator parallelism run the evolver node per run '
+                                       '(see docs/dev/bench.md).')
+    p.add_argument('--preset', default='quick', help='quick, paper, or a path to a preset YAML (default quick)')
+    p.add_argument('--out', default='bench-runs', help='bags go to OUT/<task>/<method>/seed<k>.mcap')
+    p.add_argument('--workers', type=int, default=None, help='processes (default: the preset\'s, else one per core)')
+    p.add_argument('--json', action='store_true', help='print {"task": {"method": [best per seed]}} as the last line')
+    p.add_argument('--methods', nargs='+', help='only these methods (sweeps keep theirs)')
+    p.add_argument('--tasks', nargs='+', help='only these tasks (e.g. Walker-v0)')
+    p.add_argument('--seeds', nargs='+', type=int, help='these seeds instead of the preset\'s')
+    p.add_argument('--sweep-pm', type=_csv(float), nargs='?', const=[], default=None, metavar='P,P,...',
+                   help='also run PGDE at these fixed p_m (Fig. 3; no value: the preset\'s sweep_pm values)')
+    p.add_argument('--sweep-eps-eta', action='store_true', help='also run the preset\'s epsilon x eta grid (Fig. 4)')
+    p.add_argument('--weights', default=None, help='generator prior weights (default: the shipped prior.pt)')
+    p.add_argument('--report-dir', default=None, help='tables and plots go here (default OUT/report)')
+    p.add_argument('--report-only', action='store_true', help='run nothing; write the report from the bags in OUT')
+    return p
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        preset = load_preset(args.preset)
+        if args.sweep_pm == []:
+            args.sweep_pm = list((preset.get('sweep_pm') or {}).get('values', []))
+        specs = run_specs(preset, args.methods, args.tasks, args.seeds, args.sweep_pm, args.sweep_eps_eta)
+        for spec in specs:
+            run_config(preset, spec, Path(args.out))  # every bad parameter is named before anything runs
+    except ValueError as exc:
+        print(f'bench: {exc}', file=sys.stderr)
+        return 2
+    if not specs:
+        print('bench: no run matches the preset and the filters', file=sys.stderr)
+        return 2
+    workers = args.workers or preset.get('workers') or os.cpu_count() or 1
+    out = Path(args.out)
+    t0 = time.monotonic()
+    infos = [] if args.report_only else run_bench(preset, specs, out, workers, args.weights)
+    wall = time.monotonic() - t0
+    from . import bench_report
+    report_dir = Path(args.report_dir) if args.report_dir else out / 'report'
+    summary = bench_report.write_report(out, preset, specs, report_dir, command=' '.join(['bench'] + list(
+        sys.argv[1:] if argv is None else argv)), wall_s=wall, workers=workers)
+    print(f'bench: report in {report_dir} ({", ".join(summary["files"])})')
+    failed = [i for i in infos if i['error']]
+    if failed:
+        print(f'bench: {len(failed)} run(s) failed; run the same command again to retry them', file=sys.stderr)
+    if args.json:
+        print(json.dumps(summary['best']))
+    return 1 if failed else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,394 @@
+"""Tables and plots of a bench, from its bags only (``bench --report-only`` redraws them).
+
+Writes to the report folder:
+    tables.md            Table I (comparison), Table II (ablation), per-seed values, the ordering check
+                         (pgde >= cdmeo >= ga >= random per task), the sweeps' tables, and how it was made
+    summary.json         {"task": {"method": [best fitness per seed, seeds in increasing order]}}
+    curves_<task>.png    best-so-far fitness vs evaluations: mean over seeds, band = min..max over seeds
+    pm_<task>.png        p_m per generation of every adaptive run (eq. 11)
+    sweep_pm.png         Fig. 3: best fitness vs fixed p_m per task, adaptive PGDE as a reference line
+    sweep_eps_eta_<task>.png  Fig. 4: mean best fitness over the epsilon x eta grid
+
+"best fitness" of a run is the best fitness of its final population (= best ever evaluated,
+selection being elitist).  mean(std): over seeds, std with ddof=1 (0 for one seed).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+
+from .config import METHODS
+
+# The ordering the issue asks about: each method at least as good as the next (mean best fitness).
+ORDER = ('pgde', 'cdmeo', 'ga', 'random')
+TITLES = {'random': 'Random', 'ga': 'GA', 'cdmeo': 'CDMEO', 'pgde': 'PGDE', 'pgde-no-conf': 'PGDE w/o Conf.',
+          'pgde-fixed-ratio': 'PGDE w/o Adaptive Ratio', 'pgde-binary': 'PGDE w/o Soft Pref.'}
+
+
+@dataclass
+class RunRecord:
+    best: float                 # best fitness of the final population
+    curve: np.ndarray           # best-so-far fitness after each evaluation (NaN before the first success)
+    generations: List[int]
+    p_m: List[float]            # p_m used in each generation
+    wall_s: float
+    evaluations: int
+    budget: int
+    failed: int                 # failed evaluations
+
+    @property
+    def complete(self) -> bool:
+        return self.evaluations >= self.budget
+
+
+def record_of(bag: Path) -> Optional[RunRecord]:
+    from .bag import BagError, read_run
+    try:
+        contents = read_run(bag)
+    except BagError:
+        return None
+    s = contents.summaries
+    if not s:
+        return None
+    values = [r.fitness if r.ok else math.nan for g in s for r in g.offspring]
+    curve = np.fmax.accumulate(np.array(values, dtype=float)) if values else np.zeros(0)
+    return RunRecord(best=float(s[-1].best_fitness), curve=curve, generations=[g.index for g in s],
+                     p_m=[g.p_m for g in s], wall_s=float(s[-1].wall_time_s), evaluations=s[-1].evaluations_used,
+                     budget=int(contents.parameters.get('budget', s[-1].budget)),
+                     failed=sum(not r.ok for g in s for r in g.offspring))
+
+
+def collect(out: Path, specs) -> Dict[tuple, RunRecord]:
+    """(task, label, seed) -> RunRecord of every finished run of ``specs`` found under ``out``."""
+    records = {}
+    for spec in specs:
+        bag = spec.bag_path(out)
+        rec = record_of(bag) if bag.is_file() else None
+        if rec is not None and rec.complete:
+            records[(spec.task, spec.label, spec.seed)] = rec
+    return records
+
+
+def _values(records, task, label) -> List[float]:
+    return [records[k].best for k in sorted(k for k in records if k[0] == task and k[1] == label)]
+
+
+def _mean_std(v: Sequence[float]):
+    v = np.asarray(v, dtype=float)
+    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
+
+
+def _title(label: str) -> str:
+    return TITLES.get(label, label)
+
+
+def comparison_table(records, tasks, labels, caption: str) -> str:
+    """Markdown table: rows tasks, columns methods, mean(std) of the best fitness, best mean in bold."""
+    lines = [caption, '', '| Task | ' + ' | '.join(_title(m) for m in labels) + ' |',
+             '|---|' + '---:|' * len(labels)]
+    for task in tasks:
+        stats = {m: _mean_std(_values(records, task, m)) for m in labels if _values(records, task, m)}
+        top = max((s[0] for s in stats.values()), default=None)
+        cells = []
+        for m in labels:
+            if m not in stats:
+                cells.append('-')
+                continue
+            mean, std = stats[m]
+            n = len(_values(records, task, m))
+            text = f'{mean:.2f}({std:.2f})' + ('' if n == _expected(records, task) else f' n={n}')
+            cells.append(f'**{text}**' if mean == top else text)
+        lines.append(f'| {task} | ' + ' | '.join(cells) + ' |')
+    return '\n'.join(lines)
+
+
+def _expected(records, task) -> int:
+    return max((sum(1 for k in records if k[0] == task and k[1] == lab)
+                for lab in {k[1] for k in records if k[0] == task}), default=0)
+
+
+def seeds_table(records, tasks, labels) -> str:
+    seeds = sorted({k[2] for k in records})
+    lines = ['| Task | Method | ' + ' | '.join(f'seed {s}' for s in seeds) + ' | evals | wall (s, mean) |',
+             '|---|---|' + '---:|' * (len(seeds) + 2)]
+    for task in tasks:
+        for m in labels:
+            recs = {k[2]: records[k] for k in records if k[0] == task and k[1] == m}
+            if not recs:
+                continue
+            cells = [f'{recs[s].best:.3f}' if s in recs else '-' for s in seeds]
+            evals = next(iter(recs.values())).budget
+            wall = np.mean([r.wall_s for r in recs.values()])
+            lines.append(f'| {task} | {_title(m)} | ' + ' | '.join(cells) + f' | {evals} | {wall:.0f} |')
+    return '\n'.join(lines)
+
+
+def ordering_check(records, tasks) -> str:
+    """Per task: is mean(pgde) >= mean(cdmeo) >= mean(ga) >= mean(random)?  Each link, with the spread."""
+    lines = ['| Task | ' + ' | '.join(f'{_title(a)} >= {_title(b)}' for a, b in zip(ORDER, ORDER[1:]))
+             + ' | whole chain |', '|---|' + ':---:|' * len(ORDER)]
+    for task in tasks:
+        stats = {m: _mean_std(_values(records, task, m)) for m in ORDER if _values(records, task, m)}
+        if len(stats) < len(ORDER):
+            continue
+        links = []
+        for a, b in zip(ORDER, ORDER[1:]):
+            (ma, sa), (mb, sb) = stats[a], stats[b]
+            verdict = 'yes' if ma >= mb else 'no'
+            # within one std of either side: the seeds do not separate the two
+            close = abs(ma - mb) < max(sa, sb)
+            links.append(f'{verdict} ({ma - mb:+.2f}' + (', within 1 std)' if close else ')'))
+        chain = all(stats[a][0] >= stats[b][0] for a, b in zip(ORDER, ORDER[1:]))
+        lines.append(f'| {task} | ' + ' | '.join(links) + f' | {"yes" if chain else "no"} |')
+    return '\n'.join(lines)
+
+
+# ---------------------------------------------------------------------------------------------
+# Plots (matplotlib, Agg).
+
+def _plt():
+    os.environ.setdefault('MPLBACKEND', 'Agg')
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_curves(records, task, labels, path) -> bool:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    drawn = False
+    for m in labels:
+        curves = [records[k].curve for k in sorted(records) if k[0] == task and k[1] == m]
+        if not curves:
+            continue
+        n = min(len(c) for c in curves)
+        stack = np.stack([c[:n] for c in curves])
+        x = np.arange(1, n + 1)
+        with np.errstate(all='ignore'):
+            mean = np.nanmean(stack, axis=0)
+        line, = ax.plot(x, mean, label=f'{_title(m)} (n={len(curves)})')
+        ax.fill_between(x, np.nanmin(stack, axis=0), np.nanmax(stack, axis=0), color=line.get_color(), alpha=0.15)
+        drawn = True
+    ax.set_xlabel('fitness evaluations')
+    ax.set_ylabel('best-so-far fitness')
+    ax.set_title(f'{task}: mean over seeds, band = min..max')
+    ax.grid(alpha=0.3)
+    if drawn:
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return drawn
+
+
+def plot_pm(records, task, labels, path) -> bool:
+    plt = _plt()
+    adaptive = [m for m in labels if m in METHODS and METHODS[m].adaptive]
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    drawn = False
+    for i, m in enumerate(adaptive):
+        color = f'C{i}'
+        for j, k in enumerate(sorted(k for k in records if k[0] == task and k[1] == m)):
+            r = records[k]
+            ax.step(r.generations[1:], r.p_m[1:], where='post', color=color, alpha=0.7,
+                    marker='o', markersize=3, label=_title(m) if j == 0 else None)
+            drawn = True
+    ax.set_xlabel('generation')
+    ax.set_ylabel('p_m (mutation share)')
+    ax.set_ylim(0, 1)
+    ax.set_title(f'{task}: p_m trajectories (eq. 11), one line per seed')
+    ax.grid(alpha=0.3)
+    if drawn:
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return drawn
+
+
+def plot_sweep_pm(rows, path) -> None:
+    """rows: {task: ([(p_m, mean, std)], adaptive (mean, std) or None)}."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    for i, (task, (points, adaptive)) in enumerate(rows.items()):
+        p, mean, std = (np.array(v) for v in zip(*points))
+        ax.errorbar(p, mean, yerr=std, marker='o', capsize=3, color=f'C{i}', label=f'{task}: fixed p_m')
+        if adaptive is not None:
+            ax.axhline(adaptive[0], color=f'C{i}', linestyle='--', alpha=0.7, label=f'{task}: adaptive PGDE')
+    ax.set_xlabel('fixed mutation ratio p_m')
+    ax.set_ylabel('best fitness (mean, std over seeds)')
+    ax.set_title('Fig. 3: fixed p_m vs the adaptive ratio')
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_grid(task, epsilons, etas, grid, path) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(1.0 * len(etas) + 2.5, 0.8 * len(epsilons) + 2))
+    im = ax.imshow(grid, cmap='viridis', origin='lower', aspect='auto')
+    ax.set_xticks(range(len(etas)), [f'{e:g}' for e in etas])
+    ax.set_yticks(range(len(epsilons)), [f'{e:g}' for e in epsilons])
+    ax.set_xlabel('eta (update step)')
+    ax.set_ylabel('epsilon (stagnation threshold)')
+    for i in range(len(epsilons)):
+        for j in range(len(etas)):
+            if math.isfinite(grid[i, j]):
+                ax.text(j, i, f'{grid[i, j]:.2f}', ha='center', va='center', color='w', fontsize=8)
+    fig.colorbar(im, ax=ax, label='mean best fitness')
+    ax.set_title(f'Fig. 4: {task}')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# ---------------------------------------------------------------------------------------------
+# How the bench was made.
+
+def _git_commit() -> str:
+    here = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(['git', '-C', str(here), 'rev-parse', 'HEAD'], capture_output=True, text=True,
+                              timeout=10).stdout.strip()
+        dirty = subprocess.run(['git', '-C', str(here), 'status', '--porcelain', '--', str(here)],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return 'unknown (not a git checkout)'
+    if not head:
+        return 'unknown (not a git checkout)'
+    return head + (' (pgde_evolver has uncommitted changes)' if dirty else '')
+
+
+def _machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path('/proc/cpuinfo').read_text().splitlines():
+            if line.startswith('model name'):
+                cpu = line.split(':', 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f'{platform.system()} {platform.machine()}, {os.cpu_count()} CPU(s) ({cpu}), Python {platform.python_version()}'
+
+
+def _fmt_duration(seconds: float) -> str:
+    seconds = int(round(seconds))
+    return f'{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}'
+
+
+# ---------------------------------------------------------------------------------------------
+
+def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str = 'bench', wall_s: float = math.nan,
+                 workers: int = 1) -> dict:
+    """Write tables.md, summary.json and the plots; returns {'best': summary mapping, 'files': [...]}."""
+    out, report_dir = Path(out), Path(report_dir)
+    report_dir.mkdir(parents=True, exist_ok=True)
+    records = collect(out, specs)
+    order = list(dict.fromkeys(s.task for s in specs))
+    labels = list(dict.fromkeys(s.label for s in specs))
+    groups = {g: [s for s in specs if s.group == g] for g in ('comparison', 'ablation', 'sweep_pm', 'sweep_eps_eta')}
+    files = []
+
+    best = {t: {m: _values(records, t, m) for m in labels if _values(records, t, m)} for t in order}
+    best = {t: v for t, v in best.items() if v}
+    (report_dir / 'summary.json').write_text(json.dumps(best, indent=1) + '\n')
+    files.append('summary.json')
+
+    evaluator = preset.get('evaluator', {})
+    run_wall = sum(r.wall_s for r in records.values())
+    md = ['# Bench results', '',
+          f'- command: `{command}`',
+          f'- preset: `{preset.get("source", "")}`',
+          f'- commit: {_git_commit()}',
+          f'- machine: {_machine()}; {workers} worker(s)',
+          f'- evaluator: {evaluator.get("mode")} mode, {evaluator.get("steps")} env steps per evaluation',
+          f'- wall time of this invocation: {_fmt_duration(wall_s) if math.isfinite(wall_s) else "?"}; '
+          f'sum of the runs\' own wall times: {_fmt_duration(run_wall)}',
+          f'- finished runs: {len(records)} of {len(specs)}',
+          '', 'Best fitness = best of the final population. mean(std) over seeds, std with ddof=1; '
+              'bold = best mean of the row; "n=k" marks a cell with fewer seeds than the row\'s others.', '']
+
+    comp = groups['comparison']
+    if comp:
+        tasks = list(dict.fromkeys(s.task for s in comp))
+        methods = list(dict.fromkeys(s.label for s in comp))
+        md += [comparison_table(records, tasks, methods, '## Table I: comparison (mean(std) of best fitness)'), '']
+        check = ordering_check(records, tasks)
+        if check.count('\n') > 1:  # a row for at least one task with all four methods
+            md += ['### Ordering check: mean best fitness, PGDE >= CDMEO >= GA >= Random', '',
+                   'Each link: yes/no and the difference of the means; "within 1 std" when the gap is smaller '
+                   'than the larger of the two seed spreads (the seeds do not separate the two).', '', check, '']
+        for task in tasks:
+            if plot_curves(records, task, methods, report_dir / f'curves_{task}.png'):
+                files.append(f'curves_{task}.png')
+    abl = groups['ablation']
+    if abl:
+        tasks = list(dict.fromkeys(s.task for s in abl))
+        methods = list(dict.fromkeys(s.label for s in abl))
+        md += [comparison_table(records, tasks, methods, '## Table II: ablation (mean(std) of best fitness)'), '']
+        for task in tasks:
+            if plot_curves(records, task, methods, report_dir / f'curves_ablation_{task}.png'):
+                files.append(f'curves_ablation_{task}.png')
+    for task in order:
+        task_labels = [lab for lab in labels if any(k[0] == task and k[1] == lab for k in records)]
+        if plot_pm(records, task, task_labels, report_dir / f'pm_{task}.png'):
+            files.append(f'pm_{task}.png')
+
+    sweep = groups['sweep_pm']
+    if sweep:
+        rows, table = {}, ['## Fig. 3 data: fixed p_m (mean(std) of best fitness)', '',
+                           '| Task | p_m | mean(std) | n |', '|---|---:|---:|---:|']
+        for task in dict.fromkeys(s.task for s in sweep):
+            points = []
+            for s in dict.fromkeys((s.label, dict(s.overrides)['p_m0']) for s in sweep if s.task == task):
+                v = _values(records, task, s[0])
+                if v:
+                    points.append((s[1],) + _mean_std(v))
+                    table.append(f'| {task} | {s[1]:g} | {points[-1][1]:.2f}({points[-1][2]:.2f}) | {len(v)} |')
+            adaptive = _values(records, task, 'pgde')
+            if adaptive:
+                table.append(f'| {task} | adaptive (PGDE) | {_mean_std(adaptive)[0]:.2f}({_mean_std(adaptive)[1]:.2f})'
+                             f' | {len(adaptive)} |')
+            if points:
+                rows[task] = (sorted(points), _mean_std(adaptive) if adaptive else None)
+        if rows:
+            plot_sweep_pm(rows, report_dir / 'sweep_pm.png')
+            files.append('sweep_pm.png')
+        md += table + ['']
+    grid_specs = groups['sweep_eps_eta']
+    if grid_specs:
+        for task in dict.fromkeys(s.task for s in grid_specs):
+            cells = {tuple(v for _, v in s.overrides): s.label for s in grid_specs if s.task == task}
+            epsilons = sorted({e for e, _ in cells})
+            etas = sorted({h for _, h in cells})
+            grid = np.full((len(epsilons), len(etas)), np.nan)
+            for (e, h), label in cells.items():
+                v = _values(records, task, label)
+                if v:
+                    grid[epsilons.index(e), etas.index(h)] = np.mean(v)
+            md += [f'## Fig. 4 data: {task}, mean best fitness (rows epsilon, columns eta)', '',
+                   '| epsilon \\ eta | ' + ' | '.join(f'{h:g}' for h in etas) + ' |',
+                   '|---|' + '---:|' * len(etas)]
+            md += [f'| {e:g} | ' + ' | '.join('-' if not math.isfinite(x) else f'{x:.2f}' for x in row) + ' |'
+                   for e, row in zip(epsilons, grid)]
+            md.append('')
+            if np.isfinite(grid).any():
+                plot_grid(task, epsilons, etas, grid, report_dir / f'sweep_eps_eta_{task}.png')
+                files.append(f'sweep_eps_eta_{task}.png')
+
+    md += ['## Per seed (best fitness of each run)', '', seeds_table(records, order, labels), '']
+    (report_dir / 'tables.md').write_text('\n'.join(md))
+    files.insert(0, 'tables.md')
+    return {'best': best, 'files': files}

@@ -1,0 +1,200 @@
+"""The bench tool: a tiny bench (2 methods x 1 task x 2 seeds, open-loop evaluator with a 500-step
+budget, an untrained prior) gives the tables, valid PNGs and the JSON line; a second run starts
+nothing; a truncated bag is resumed to the same result; presets expand to valid runs."""
+
+import json
+import math
+import shutil
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from pgde_evolver import bench, bench_report
+from pgde_evolver.bag import read_run
+from pgde_evolver.config import EvolutionConfig
+
+TINY = """
+seeds: [0, 1]
+budget: {default: 8}
+evaluator: {mode: open_loop, steps: 500}
+evolution: {population_size: 4, offspring_per_generation: 2}
+workers: 2
+comparison: {tasks: [Walker-v0], methods: [ga, pgde]}
+"""
+
+
+@pytest.fixture(scope='module')
+def tiny(tmp_path_factory):
+    """A finished tiny bench: (preset path, out dir, weights path, stdout of the first run)."""
+    import torch
+    from pgde_generator.prior import PriorArch, build_prior, save_prior
+    root = tmp_path_factory.mktemp('bench')
+    torch.manual_seed(0)
+    weights = root / 'prior.pt'
+    save_prior(build_prior(PriorArch()), weights)  # untrained: the bench's plumbing, not the prior, is tested
+    preset = root / 'tiny.yaml'
+    preset.write_text(TINY)
+    out = root / 'out'
+    return preset, out, weights
+
+
+def run_main(capsys, *argv):
+    code = bench.main([str(a) for a in argv])
+    return code, capsys.readouterr().out.strip().splitlines()
+
+
+def is_png(path):
+    with open(path, 'rb') as f:
+        if f.read(8) != b'\x89PNG\r\n\x1a\n':
+            return False
+    with Image.open(path) as im:
+        im.verify()
+    return True
+
+
+def test_tiny_bench_writes_tables_plots_json_then_resumes_nothing(tiny, capsys):
+    preset, out, weights = tiny
+    code, lines = run_main(capsys, '--preset', preset, '--out', out, '--weights', weights, '--json')
+    assert code == 0
+    assert '4 to run' in lines[0]
+    assert sum('/4 done | ETA' in l for l in lines) == 4  # one line per finished run
+
+    summary = json.loads(lines[-1])
+    assert set(summary) == {'Walker-v0'} and set(summary['Walker-v0']) == {'ga', 'pgde'}
+    for method, values in summary['Walker-v0'].items():
+        assert len(values) == 2
+        for seed, value in enumerate(values):
+            contents = read_run(out / 'Walker-v0' / method / f'seed{seed}.mcap')
+            assert contents.summaries[-1].evaluations_used == 8
+            assert value == pytest.approx(contents.summaries[-1].best_fitness)
+    assert json.loads((out / 'report' / 'summary.json').read_text()) == summary
+
+    tables = (out / 'report' / 'tables.md').read_text()
+    assert '## Table I' in tables and '| Task | GA | PGDE |' in tables
+    row = next(l for l in tables.splitlines() if l.startswith('| Walker-v0 |'))
+    assert row.count('**') == 2  # exactly one best cell in bold
+    mean = np.mean(summary['Walker-v0']['ga'])
+    assert f'{mean:.2f}(' in row
+    for name in ('curves_Walker-v0.png', 'pm_Walker-v0.png'):
+        assert is_png(out / 'report' / name)
+
+    bags = {p: p.stat().st_mtime_ns for p in out.rglob('*.mcap')}
+    code, lines = run_main(capsys, '--preset', preset, '--out', out, '--weights', weights, '--json')
+    assert code == 0
+    assert '4 finished already, 0 to run' in lines[0]
+    assert {p: p.stat().st_mtime_ns for p in out.rglob('*.mcap')} == bags  # nothing was run again
+    assert json.loads(lines[-1]) == summary
+
+
+def test_truncated_bag_is_resumed_to_the_same_run(tiny, capsys, tmp_path):
+    preset, out, weights = tiny
+    if not (out / 'Walker-v0' / 'ga' / 'seed0.mcap').exists():
+        run_main(capsys, '--preset', preset, '--out', out, '--weights', weights, '--methods', 'ga')
+    work = tmp_path / 'out'
+    shutil.copytree(out, work)
+    bag = work / 'Walker-v0' / 'ga' / 'seed0.mcap'
+    full = read_run(bag)
+    data = bag.read_bytes()
+    for tenths in range(9, 0, -1):  # a bench killed mid-run: cut until the last generation is lost
+        bag.write_bytes(data[:len(data) * tenths // 10])
+        if len(read_run(bag).summaries) < len(full.summaries):
+            break
+    assert 0 < len(read_run(bag).summaries) < len(full.summaries)
+
+    code, lines = run_main(capsys, '--preset', preset, '--out', work, '--weights', weights, '--methods', 'ga')
+    assert code == 0
+    assert '1 to run (1 resumed from partial bags)' in lines[0]
+    assert any('(resumed)' in l for l in lines)
+    assert sorted(p.name for p in bag.parent.iterdir()) == ['seed0.mcap', 'seed1.mcap']  # one bag per run
+    resumed = read_run(bag)
+    assert resumed.summaries[-1].evaluations_used == 8
+    assert [s.best_fitness for s in resumed.summaries] == [s.best_fitness for s in full.summaries]
+    assert [[r.candidate.id for r in s.offspring] for s in resumed.summaries] == \
+        [[r.candidate.id for r in s.offspring] for s in full.summaries]
+
+
+def test_bag_with_other_parameters_is_reported_not_overwritten(tiny, capsys, tmp_path):
+    preset, out, weights = tiny
+    other = tmp_path / 'other.yaml'
+    other.write_text(TINY.replace('default: 8', 'default: 10'))
+    if not (out / 'Walker-v0' / 'ga' / 'seed0.mcap').exists():
+        run_main(capsys, '--preset', preset, '--out', out, '--weights', weights, '--methods', 'ga')
+    work = tmp_path / 'out'
+    shutil.copytree(out / 'Walker-v0' / 'ga', work / 'Walker-v0' / 'ga')
+    before = (work / 'Walker-v0' / 'ga' / 'seed0.mcap').read_bytes()
+    lines = []
+    infos = bench.run_bench(bench.load_preset(str(other)),
+                            bench.run_specs(bench.load_preset(str(other)), methods=['ga'], seeds=[0]),
+                            work, workers=1, log=lines.append)
+    assert infos == []
+    assert any('budget: 8 in the bag, 10 now' in l for l in lines)
+    assert (work / 'Walker-v0' / 'ga' / 'seed0.mcap').read_bytes() == before
+
+
+
+def test_run_specs_dedupe_sweeps_and_filters():
+    preset = bench.load_preset('quick')
+    specs = bench.run_specs(preset)
+    # 2 tasks x 4 methods + 3 ablations on one task (its pgde shared with the comparison), 3 seeds
+    assert len(specs) == (2 * 4 + 3) * 3
+    assert len({(s.task, s.label, s.seed) for s in specs}) == len(specs)
+    assert [s.seed for s in specs] == sorted(s.seed for s in specs)  # seed-major
+    labels = {s.label for s in bench.run_specs(preset, sweep_pm=[0.3, 0.5, 0.7])}
+    assert {'pgde-pm0.3', 'pgde-pm0.7'} <= labels and 'pgde-pm0.5' not in labels  # p_m0 0.5 = pgde-fixed-ratio
+    grid = [s for s in bench.run_specs(preset, sweep_eps_eta=True) if s.group == 'sweep_eps_eta']
+    assert len(grid) == (3 * 3 - 1) * 3  # the (1e-3, 0.1) point is PGDE itself, run once
+    assert {s.label for s in grid} >= {'pgde-eps0.0001-eta0.05', 'pgde-eps0.01-eta0.2'}
+    only = bench.run_specs(preset, methods=['ga'], tasks=['pgde/Walker-v0'], seeds=[7])
+    assert [(s.task, s.label, s.seed) for s in only] == [('Walker-v0', 'ga', 7)]
+
+
+@pytest.mark.parametrize('name, runs', [('quick', 33), ('paper', (9 * 4 + 4 * 3) * 5)])
+def test_presets_give_valid_configs(name, runs, tmp_path):
+    preset = bench.load_preset(name)
+    specs = bench.run_specs(preset)
+    assert len(specs) == runs
+    for spec in specs:
+        config = bench.run_config(preset, spec, tmp_path)
+        assert config.method == spec.method and config.task == 'pgde/' + spec.task
+    if name == 'paper':
+        budgets = {s.task: bench.run_config(preset, s, tmp_path).budget for s in specs}
+        assert sorted(set(budgets.values())) == [100, 150, 200]
+        assert len(budgets) == 9 and sorted(preset['seeds']) == [0, 1, 2, 3, 4]
+
+
+def test_bad_preset_is_named(tmp_path, capsys):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(TINY.replace('methods: [ga, pgde]', 'methods: [ga, nope]'))
+    assert bench.main(['--preset', str(bad), '--out', str(tmp_path)]) == 2
+    assert "method 'nope' unknown" in capsys.readouterr().err
+    assert bench.main(['--preset', str(tmp_path / 'missing.yaml')]) == 2
+
+
+def _record(best, p_m=(0.5, 0.5, 0.6)):
+    curve = np.maximum.accumulate(np.linspace(0, best, 8))
+    return bench_report.RunRecord(best=best, curve=curve, generations=list(range(len(p_m))), p_m=list(p_m),
+                                  wall_s=1.0, evaluations=8, budget=8, failed=0)
+
+
+def test_ordering_check_and_sweep_plots(tmp_path):
+    records = {}
+    for seed in (0, 1, 2):
+        for m, base in (('pgde', 3.0), ('cdmeo', 2.0), ('ga', 2.5), ('random', 1.0)):
+            records[('T', m, seed)] = _record(base + 0.1 * seed)
+    text = bench_report.ordering_check(records, ['T'])
+    row = text.splitlines()[-1]
+    assert row.startswith('| T | yes (+1.00)') and '| no (-0.50)' in row and row.endswith('| no |')
+    table = bench_report.comparison_table(records, ['T'], ['random', 'ga', 'cdmeo', 'pgde'], 'cap')
+    assert '**3.10(0.10)**' in table and '1.10(0.10)' in table
+    assert bench_report.plot_pm(records, 'T', ['pgde', 'ga'], tmp_path / 'pm.png') and is_png(tmp_path / 'pm.png')
+    bench_report.plot_sweep_pm({'T': ([(0.3, 1.0, 0.1), (0.7, 2.0, 0.2)], (2.5, 0.1))}, tmp_path / 'fig3.png')
+    grid = np.array([[1.0, 2.0], [math.nan, 3.0]])
+    bench_report.plot_grid('T', [1e-4, 1e-3], [0.05, 0.1], grid, tmp_path / 'fig4.png')
+    assert is_png(tmp_path / 'fig3.png') and is_png(tmp_path / 'fig4.png')
+
+
+def test_sweep_label_names_only_changed_parameters():
+    defaults = EvolutionConfig()
+    assert bench.sweep_label('pgde', {'epsilon': 1e-3, 'eta': 0.1}, defaults) == 'pgde'
+    assert bench.sweep_label('pgde', {'epsilon': 1e-3, 'eta': 0.2}, defaults) == 'pgde-eps0.001-eta0.2'
