@@ -8,9 +8,9 @@ Runs methods x tasks x seeds at equal budgets (the preset says which: params/ben
 in a pool of ``--workers`` processes (spawn, one torch thread each).  A run is one
 in-process :func:`run_evolution`: evaluate_batch calls pgde_evaluator's evaluate_body
 serially, generate is an in-process OffspringGenerator (one per worker), and a BagRecorder
-writes ``<out>/<task>/<method>/seed<k>.mcap``.  Resumable: a run whose bag holds its whole
-budget is not run again; a partial bag (killed bench) is continued from its last complete
-generation (RunState.from_bag).  Then the tables and plots (bench_report) are written to
+writes ``<out>/<task>/<method>/seed<k>.mcap`` (the run's progress lines go to seed<k>.log).
+Resumable: a run whose bag holds its whole budget is not run again; a partial bag (killed
+bench) is continued from its last complete generation (RunState.from_bag).  Then the tables and plots (bench_report) are written to
 ``<out>/report`` (or --report-dir), and --json prints {"task": {"method": [best per seed]}}
 as the last line.
 
@@ -292,9 +292,11 @@ def run_one(job: dict) -> dict:
         generate = _generator(job.get('weights')).generate if config.settings.diffusion else None
         versions = {'bench_evaluator': f'{evaluator.get("mode")} {evaluator.get("steps")} steps',
                     'bench_preset': str(job.get('preset', ''))}
-        with BagRecorder(path, copy_from=copy_from) as recorder:
+        bag.parent.mkdir(parents=True, exist_ok=True)
+        # The run's own progress lines (one per generation) go beside its bag, to follow a long run.
+        with BagRecorder(path, copy_from=copy_from) as recorder, open(bag.with_suffix('.log'), 'a') as log:
             result = run_evolution(config, evaluate, generate, observers=[recorder], resume=resume,
-                                   progress=None, versions=versions)
+                                   progress=lambda line: print(line, file=log, flush=True), versions=versions)
         if path != bag:  # the finished resume holds the whole run: it becomes the run's one bag
             os.replace(path, bag)
             for stale in run_files(bag)[1:]:

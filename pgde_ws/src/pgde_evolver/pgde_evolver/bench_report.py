@@ -280,7 +280,8 @@ def _machine() -> str:
                 break
     except OSError:
         pass
-    return f'{platform.system()} {platform.machine()}, {os.cpu_count()} CPU(s) ({cpu}), Python {platform.python_version()}'
+    return (f'{platform.system()} {platform.machine()}, {os.cpu_count()} CPU(s) ({cpu}), '
+            f'Python {platform.python_version()}')
 
 
 def _fmt_duration(seconds: float) -> str:

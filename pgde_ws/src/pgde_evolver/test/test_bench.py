@@ -106,7 +106,7 @@ def test_truncated_bag_is_resumed_to_the_same_run(tiny, capsys, tmp_path):
     assert code == 0
     assert '1 to run (1 resumed from partial bags)' in lines[0]
     assert any('(resumed)' in l for l in lines)
-    assert sorted(p.name for p in bag.parent.iterdir()) == ['seed0.mcap', 'seed1.mcap']  # one bag per run
+    assert sorted(p.name for p in bag.parent.glob('*.mcap')) == ['seed0.mcap', 'seed1.mcap']  # one bag per run
     resumed = read_run(bag)
     assert resumed.summaries[-1].evaluations_used == 8
     assert [s.best_fitness for s in resumed.summaries] == [s.best_fitness for s in full.summaries]
