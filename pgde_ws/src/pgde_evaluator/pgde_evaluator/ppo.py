@@ -17,25 +17,28 @@ from gymnasium.wrappers import RescaleAction
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from .evaluation import Cancelled, make_env, rollout, seed32
 
-# Parallel envs stepped in-process (DummyVecEnv): EvoGym 1.0's PPO used 4.
-N_ENVS = 4
+# Parallel envs stepped in-process (DummyVecEnv).  EvoGym 1.0 used 4; 16 short rollouts give the same
+# 512-step update with a quarter of sb3's per-step overhead (policy inference batched over 16 envs).
+N_ENVS = 16
+# Tuned on speed_bot/Walker at 50k steps (seeds 0, 1; docs/dev/pgde_evaluator-ppo.md has the sweep).
 PPO_KWARGS = dict(
-    learning_rate=2.5e-4,  # EvoGym example (2.0 and 1.0); constant, since 50k steps leave no room to decay
-    n_steps=128,           # per env, EvoGym example; x N_ENVS = 512 steps per update as in EvoGym 1.0
+    learning_rate=1e-3,    # ours: EvoGym's 2.5e-4 learns ~2x slower here with 512-step updates; constant
+    n_steps=32,            # per env; x N_ENVS = 512 steps per update as EvoGym 1.0 (4 envs x 128)
     batch_size=128,        # EvoGym 1.0 (4 minibatches of 512); EvoGym 2.0's 4 costs ~30x more updates
     n_epochs=4,            # EvoGym example
     gamma=0.99,            # EvoGym example
     gae_lambda=0.95,       # EvoGym example
-    clip_range=0.1,        # EvoGym example
+    clip_range=0.2,        # ours (sb3 default): EvoGym's 0.1 held back the larger learning rate
     ent_coef=0.01,         # EvoGym example
     vf_coef=0.5,           # EvoGym example
     max_grad_norm=0.5,     # EvoGym example
-    # EvoGym example: sb3 MlpPolicy, separate 64-64 tanh actor and critic.
-    policy_kwargs=dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=torch.nn.Tanh),
+    # EvoGym example: sb3 MlpPolicy, separate 64-64 tanh actor and critic.  log_std_init -1 (ours; sb3's
+    # default 0) starts exploration at std 0.37 of the half-range instead of saturating most actions.
+    policy_kwargs=dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=torch.nn.Tanh, log_std_init=-1.0),
 )
 # Fitness episodes.  The tasks' physics is deterministic, so with the deterministic
 # policy episodes differ only where a task draws from its reset seed (e.g.
@@ -50,14 +53,17 @@ DETERMINISTIC_EVAL = True
 class PPOController:
     """The trained policy as a controller of the task's env: obs -> action in the task's action box."""
 
-    def __init__(self, model: PPO, low: np.ndarray, high: np.ndarray, deterministic: bool = DETERMINISTIC_EVAL):
-        self.model, self.low, self.high, self.deterministic = model, low, high, deterministic
+    def __init__(self, model: PPO, normalizer: VecNormalize, low: np.ndarray, high: np.ndarray,
+                 deterministic: bool = DETERMINISTIC_EVAL):
+        self.model, self.normalizer, self.low, self.high = model, normalizer, low, high
+        self.deterministic = deterministic
 
     def reset(self):
         pass
 
     def __call__(self, obs):
-        a, _ = self.model.predict(obs, deterministic=self.deterministic)
+        # The policy was trained on normalised observations (frozen running mean/std of training).
+        a, _ = self.model.predict(self.normalizer.normalize_obs(obs), deterministic=self.deterministic)
         # The policy acts in [-1, 1] (RescaleAction in training); map back to the task's box.
         return self.low + (np.clip(a, -1.0, 1.0) + 1.0) * 0.5 * (self.high - self.low)
 
@@ -97,16 +103,18 @@ def train_and_evaluate(body, task, steps, seed, clock, progress=None, should_can
         one = np.ones(env.action_space.shape, dtype=np.float32)
         return Monitor(RescaleAction(env, -one, one))
 
-    envs = DummyVecEnv([train_env for _ in range(N_ENVS)])
+    # Observation and reward normalisation as EvoGym 1.0's PPO: Walker's rewards are ~1e-3 per step.
+    envs = VecNormalize(DummyVecEnv([train_env for _ in range(N_ENVS)]), gamma=PPO_KWARGS['gamma'])
     model = PPO('MlpPolicy', envs, seed=seed32(seed), device='cpu', verbose=0, **PPO_KWARGS)
     hooks = _Hooks(steps, progress, should_cancel)
     model.learn(total_timesteps=steps, callback=hooks)
     envs.close()
+    envs.training = False  # freeze the observation statistics for the controller
     if hooks.cancelled:
         raise Cancelled(f'PPO training cancelled after {model.num_timesteps} of {steps} steps')
 
     env = make_env(body, task, clock)
-    controller = PPOController(model, env.action_space.low, env.action_space.high)
+    controller = PPOController(model, envs, env.action_space.low, env.action_space.high)
     torch.manual_seed(seed32(seed, EVAL_SEED_OFFSET))  # only used by a stochastic policy
     returns = [rollout(env, controller, seed32(seed, EVAL_SEED_OFFSET + i), should_cancel)
                for i in range(N_EVAL_EPISODES)]

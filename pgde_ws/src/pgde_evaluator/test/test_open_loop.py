@@ -1,0 +1,70 @@
+"""The cheap evaluation mode: a real ranking of bodies, deterministic, within its budget, cancellable."""
+
+import math
+
+import numpy as np
+import pytest
+
+from pgde_core import SPEED_BOT, InvalidBodyError
+from pgde_evaluator.evaluation import (DEFAULT_STEPS, EVALUATION_MODES, Cancelled, EvaluationOutcome, evaluate_body,
+                                       random_policy_return)
+from pgde_evaluator.open_loop import PeriodicGait
+
+WALKER = 'pgde/Walker-v0'
+STEPS = 6_000  # 12 fitting episodes on Walker: enough to rank these bodies, half the default
+
+
+def test_better_body_ranks_above_worse_body():
+    good = evaluate_body(SPEED_BOT, WALKER, 'open_loop', STEPS, seed=0).fitness
+    # A flat rigid bar with a single actuator at one end can only rock in place.
+    bar = evaluate_body(np.array([[1, 1, 1, 1, 3]]), WALKER, 'open_loop', STEPS, seed=0).fitness
+    assert good > 0.5 and good > 10 * max(bar, 0.01)
+
+
+def test_fitted_gait_beats_random_actions_on_the_same_body():
+    fitted = evaluate_body(SPEED_BOT, WALKER, 'open_loop', STEPS, seed=1).fitness
+    assert fitted > random_policy_return(SPEED_BOT, WALKER, seed=1) + 0.5
+
+
+def test_deterministic_in_seed_and_reports_its_costs():
+    a = evaluate_body(SPEED_BOT, WALKER, 'open_loop', 2_000, seed=3)
+    b = evaluate_body(SPEED_BOT, WALKER, 'open_loop', 2_000, seed=3)
+    assert isinstance(a, EvaluationOutcome)
+    assert a.fitness == b.fitness and a.env_steps == b.env_steps
+    # whole 500-step fitting episodes until the budget is spent, plus one evaluation episode
+    assert a.env_steps == 2_000 + 500
+    assert math.isclose(a.sim_time_s + a.learn_time_s, a.wall_time_s, rel_tol=1e-6)
+
+
+def test_progress_reaches_the_budget_and_cancel_stops_within_one_step():
+    seen = []
+    evaluate_body(SPEED_BOT, WALKER, 'open_loop', 1_500, seed=0, progress=lambda *a: seen.append(a))
+    assert [s for s, _, _ in seen] == [500, 1000, 1500] and all(t == 1_500 for _, t, _ in seen)
+    calls = []
+
+    def cancel_after_100_steps():
+        calls.append(1)
+        return len(calls) > 100
+    with pytest.raises(Cancelled):
+        evaluate_body(SPEED_BOT, WALKER, 'open_loop', 10**6, seed=0, should_cancel=cancel_after_100_steps)
+    assert len(calls) == 101
+
+
+def test_gait_stays_in_the_action_box():
+    gait = PeriodicGait(np.array(SPEED_BOT, dtype=np.uint8), np.array([0.3, 0.9, 0.1, 0.7]))
+    actions = np.array([gait(None) for _ in range(200)])
+    assert actions.shape == (200, 10) and actions.min() >= 0.6 - 1e-6 and actions.max() <= 1.6 + 1e-6
+
+
+@pytest.mark.parametrize('mode', EVALUATION_MODES)
+def test_bad_requests_raise_clear_errors(mode):
+    with pytest.raises(InvalidBodyError, match='disconnected'):
+        evaluate_body(np.array([[3, 0, 3]]), WALKER, mode, 100)
+    with pytest.raises(ValueError, match='unknown task'):
+        evaluate_body(SPEED_BOT, 'pgde/Nope-v0', mode, 100)
+    for steps in (0, -5, True, 2.5):
+        with pytest.raises(ValueError, match='steps'):
+            evaluate_body(SPEED_BOT, WALKER, mode, steps)
+    with pytest.raises(ValueError, match='unknown evaluation mode'):
+        evaluate_body(SPEED_BOT, WALKER, 'magic', 100)
+    assert DEFAULT_STEPS['ppo'] == 50_000 and mode in DEFAULT_STEPS
