@@ -22,5 +22,8 @@ setup(
     tests_require=['pytest'],
     entry_points={'console_scripts': [
         'bench_sim = pgde_evaluator.bench_sim:main',
+        'evaluator = pgde_evaluator.node:main',
+        'evaluate = pgde_evaluator.evaluate:main',
+        'bench_ppo = pgde_evaluator.bench_ppo:main',
     ]},
 )
