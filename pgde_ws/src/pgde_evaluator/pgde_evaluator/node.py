@@ -29,6 +29,7 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rcl_interfaces.msg import ParameterDescriptor
 
 from pgde_interfaces.action import EvaluateMorphology
@@ -48,6 +49,11 @@ PARAMETERS = {
     'evaluator_name': ('', "Name written into results; empty = the node's fully qualified name."),
     'feedback_period_s': (1.0, 'Feedback is published at most this often, in seconds.'),
 }
+
+
+SPIN_PERIOD_S = 0.1      # executor wake-up period, so Ctrl-C is seen promptly
+SHUTDOWN_GRACE_S = 10.0  # longest wait on exit for a running evaluation to stop
+RESULT_FLUSH_S = 0.3     # spinning on exit after a stopped evaluation, to send its result
 
 
 def wrap_int64(value: int) -> int:
@@ -82,6 +88,11 @@ class EvaluatorNode(Node):
 
     def resolve_action_name(self) -> str:
         return self.resolve_service_name('~/evaluate')
+
+    @property
+    def busy(self) -> bool:
+        with self._lock:
+            return self._busy
 
     def stop(self):
         """Make a running evaluation stop at its next env step (used on shutdown)."""
@@ -147,7 +158,10 @@ class EvaluatorNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
+    # Our own Ctrl-C handling (rclpy's would shut the context down under a running evaluation): on
+    # SIGINT the running goal stops at its next env step and is ABORTED with 'evaluator is shutting
+    # down', so its sender learns at once and can re-send it elsewhere; then the node exits 0.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = EvaluatorNode()
     except ValueError as exc:
@@ -157,11 +171,20 @@ def main(args=None):
     executor = MultiThreadedExecutor()
     executor.add_node(node)
     try:
-        executor.spin()
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_PERIOD_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        was_busy = node.busy
         node.stop()
+        # Let a running evaluation end (at its next env step) and its result reach the sender.
+        deadline = time.monotonic() + SHUTDOWN_GRACE_S
+        while rclpy.ok() and node.busy and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=SPIN_PERIOD_S)
+        flush_until = time.monotonic() + (RESULT_FLUSH_S if was_busy else 0.0)
+        while rclpy.ok() and time.monotonic() < flush_until:
+            executor.spin_once(timeout_sec=SPIN_PERIOD_S)
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()

@@ -168,7 +168,7 @@ def test_second_goal_is_rejected_while_busy_and_cancel_is_prompt(cheap_node):
     assert after.result.evaluation.ok
 
 
-def test_evaluators_side_by_side_are_found_by_type_and_ppo_cancels_mid_training(ros_env, cheap_node):
+def test_side_by_side_found_by_type_ppo_cancels_mid_training_and_sigint_aborts_running_goal(ros_env, cheap_node):
     proc = start_evaluator(ros_env, '-r', '__node:=evaluator_b', '-p', 'feedback_period_s:=0.0')
     try:
         def servers():
@@ -176,18 +176,31 @@ def test_evaluators_side_by_side_are_found_by_type_and_ppo_cancels_mid_training(
                           if ACTION_TYPE in types)
         wait_until(lambda: servers() == ['/pgde/evaluator/evaluate', '/pgde/evaluator_b/evaluate'])
 
-        feedback = []
-        handle = cheap_node.send('/pgde/evaluator_b/evaluate', body_to_msg(SPEED_BOT), train_steps=10_000_000,
-                                 feedback=lambda fb: feedback.append(fb.feedback))
-        assert handle.accepted
-        wait_until(lambda: any(fb.steps_done > 0 for fb in feedback))  # PPO is training
+        def start_long_ppo_goal():
+            feedback = []
+            handle = cheap_node.send('/pgde/evaluator_b/evaluate', body_to_msg(SPEED_BOT), train_steps=10_000_000,
+                                     feedback=lambda fb: feedback.append(fb.feedback))
+            assert handle.accepted
+            wait_until(lambda: any(fb.steps_done > 0 for fb in feedback))  # PPO is training
+            return handle
+
+        handle = start_long_ppo_goal()
         wait(handle.cancel_goal_async())
         res = wait(handle.get_result_async(), timeout=10.0)
         assert res.status == GoalStatus.STATUS_CANCELED
         assert res.result.evaluation.evaluator == '/pgde/evaluator_b'
+
+        handle = start_long_ppo_goal()
+        result = handle.get_result_async()
+        proc.send_signal(signal.SIGINT)
+        res = wait(result, timeout=10.0)
+        assert res.status == GoalStatus.STATUS_ABORTED
+        assert res.result.evaluation.error == 'evaluator is shutting down'
+        proc.wait(timeout=WAIT_S)  # exits by itself after the one SIGINT
     finally:
         rc, out = stop(proc)
     assert rc == 0, f'evaluator_b exited with {rc}:\n{out}'
+    assert 'Traceback' not in out, out
 
 
 def test_bad_parameter_stops_the_node_with_a_clear_message(ros_env):
