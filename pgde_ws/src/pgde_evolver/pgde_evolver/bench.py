@@ -356,14 +356,14 @@ def run_bench(preset: dict, specs: Sequence[RunSpec], out: Path, workers: int, w
         + (f' ({resumed} resumed from partial bags)' if resumed else '') + f', {workers} worker(s), bags in {out}')
     if not jobs:
         return []
-    t0, finished, infos = time.monotonic(), len(todo.done), []
+    finished, infos = len(todo.done), []
     ctx = multiprocessing.get_context('spawn')
-    with ctx.Pool(min(workers, len(jobs)), initializer=_init_worker, maxtasksperchild=None) as pool:
+    with ctx.Pool(min(workers, len(jobs)), initializer=_init_worker) as pool:
         for n, info in enumerate(pool.imap_unordered(run_one, jobs), start=1):
             infos.append(info)
             finished += 1
-            elapsed = time.monotonic() - t0
-            eta = elapsed / n * (len(jobs) - n)
+            # runs left x mean run time / workers (elapsed / n would count the first runs' parallel start twice)
+            eta = sum(i['wall_s'] for i in infos) / n * (len(jobs) - n) / min(workers, len(jobs))
             s = info['spec']
             what = f'FAILED ({info["error"]})' if info['error'] else f'best {info["best"]:9.4f}'
             log(f'{s.task:<24} {s.label:<18} seed {s.seed:<3} {what} | {_fmt_duration(info["wall_s"])}'

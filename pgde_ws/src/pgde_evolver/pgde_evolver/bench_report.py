@@ -30,6 +30,8 @@ from .config import METHODS
 
 # The ordering the issue asks about: each method at least as good as the next (mean best fitness).
 ORDER = ('pgde', 'cdmeo', 'ga', 'random')
+# Vertical offset between the seeds' p_m lines (p_m moves in steps of eta = 0.1).
+PM_PLOT_OFFSET = 0.01
 TITLES = {'random': 'Random', 'ga': 'GA', 'cdmeo': 'CDMEO', 'pgde': 'PGDE', 'pgde-no-conf': 'PGDE w/o Conf.',
           'pgde-fixed-ratio': 'PGDE w/o Adaptive Ratio', 'pgde-binary': 'PGDE w/o Soft Pref.'}
 
@@ -198,15 +200,18 @@ def plot_pm(records, task, labels, path) -> bool:
     drawn = False
     for i, m in enumerate(adaptive):
         color = f'C{i}'
-        for j, k in enumerate(sorted(k for k in records if k[0] == task and k[1] == m)):
+        keys = sorted(k for k in records if k[0] == task and k[1] == m)
+        for j, k in enumerate(keys):
             r = records[k]
-            ax.step(r.generations[1:], r.p_m[1:], where='post', color=color, alpha=0.7,
+            shift = PM_PLOT_OFFSET * (j - (len(keys) - 1) / 2)  # seeds on the same steps stay visible
+            ax.step(r.generations[1:], np.array(r.p_m[1:]) + shift, where='post', color=color, alpha=0.7,
                     marker='o', markersize=3, label=_title(m) if j == 0 else None)
             drawn = True
     ax.set_xlabel('generation')
     ax.set_ylabel('p_m (mutation share)')
     ax.set_ylim(0, 1)
-    ax.set_title(f'{task}: p_m trajectories (eq. 11), one line per seed')
+    ax.set_title(f'{task}: p_m per generation (eq. 11), one line per seed,\n'
+                 f'seeds offset by {PM_PLOT_OFFSET} so that equal trajectories stay visible', fontsize=9)
     ax.grid(alpha=0.3)
     if drawn:
         ax.legend(fontsize=8)
