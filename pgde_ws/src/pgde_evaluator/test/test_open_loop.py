@@ -68,3 +68,19 @@ def test_bad_requests_raise_clear_errors(mode):
     with pytest.raises(ValueError, match='unknown evaluation mode'):
         evaluate_body(SPEED_BOT, WALKER, 'magic', 100)
     assert DEFAULT_STEPS['ppo'] == 50_000 and mode in DEFAULT_STEPS
+
+
+def test_cli_prints_fitness_and_time_and_writes_a_gif(tmp_path, capsys):
+    from PIL import Image
+
+    from pgde_core import save_body_json
+    from pgde_evaluator.evaluate import main
+    save_body_json(SPEED_BOT, tmp_path / 'body.json')
+    gif = tmp_path / 'out.gif'
+    assert main(['--task', WALKER, '--body', str(tmp_path / 'body.json'), '--mode', 'open_loop', '--steps', '1000',
+                 '--gif', str(gif), '--quiet']) == 0
+    out = capsys.readouterr().out
+    fitness = float(out.split('fitness ')[1].split()[0])
+    assert 'time ' in out and f'episode return {fitness:.4f}' in out  # the GIF replays the scored gait
+    assert Image.open(gif).n_frames > 100
+    assert main(['--body', str(tmp_path / 'missing.json')]) == 2
