@@ -7,8 +7,8 @@ reset/step) and learning (policy inference, PPO updates, overhead), the fitness
 next to a random policy on the same body and EvoGym's reference (its PPO example
 gives speed_bot about 3.35 on Walker after 50k steps), and, to back the choice
 of the deterministic policy for fitness, the stochastic policy's return too.
-Run it on a quiet machine: it is single-threaded and timings include any
-contention for the core.
+It is single-threaded: wall seconds include any contention for the core, CPU
+seconds (process time) do not.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import time
 
 import numpy as np
 import torch
@@ -49,17 +50,19 @@ def main(argv=None) -> int:
     body = np.array(SPEED_BOT, dtype=np.uint8)
     runs = []
     for seed in range(args.repeats):
+        cpu0 = time.process_time()
         out = evaluate_body(body, TASK, 'ppo', args.steps, seed)
+        cpu = time.process_time() - cpu0
         runs.append(dict(seed=seed, fitness=out.fitness, stochastic_return=stochastic_return(out.controller, body, seed),
-                         wall_s=out.wall_time_s, sim_s=out.sim_time_s, learn_s=out.learn_time_s,
+                         wall_s=out.wall_time_s, cpu_s=cpu, sim_s=out.sim_time_s, learn_s=out.learn_time_s,
                          env_steps=out.env_steps))
         if not args.json:
             r = runs[-1]
             print(f'seed {seed}: fitness {r["fitness"]:.3f} (stochastic policy {r["stochastic_return"]:.3f})  '
-                  f'{r["wall_s"]:.1f} s = simulation {r["sim_s"]:.1f} s + learning {r["learn_s"]:.1f} s  '
+                  f'{r["wall_s"]:.1f} s (CPU {r["cpu_s"]:.1f} s) = simulation {r["sim_s"]:.1f} s + learning {r["learn_s"]:.1f} s  '
                   f'({r["env_steps"]} env steps)', flush=True)
-    mean = {k: float(np.mean([r[k] for r in runs])) for k in ('fitness', 'stochastic_return', 'wall_s', 'sim_s',
-                                                               'learn_s')}
+    mean = {k: float(np.mean([r[k] for r in runs])) for k in ('fitness', 'stochastic_return', 'wall_s', 'cpu_s',
+                                                               'sim_s', 'learn_s')}
     report = dict(task=TASK, body='speed_bot', steps=args.steps, n_envs=ppo.N_ENVS, runs=runs, mean=mean,
                   sim_fraction=mean['sim_s'] / mean['wall_s'], random_policy_return=random_policy_return(body, TASK),
                   evogym_ppo_50k_reference=EVOGYM_SPEED_BOT_WALKER_50K, torch_threads=torch.get_num_threads(),
@@ -68,7 +71,7 @@ def main(argv=None) -> int:
     if args.json:
         print(json.dumps(report, indent=2))
     else:
-        print(f'mean over {len(runs)}: {mean["wall_s"]:.1f} s per evaluation '
+        print(f'mean over {len(runs)}: {mean["wall_s"]:.1f} s per evaluation (CPU {mean["cpu_s"]:.1f} s) '
               f'({100 * report["sim_fraction"]:.0f} % simulation, {100 * (1 - report["sim_fraction"]):.0f} % learning)')
         print(f'fitness {mean["fitness"]:.3f} (stochastic policy {mean["stochastic_return"]:.3f}); random policy '
               f'{report["random_policy_return"]:.3f}; EvoGym PPO example at 50k steps: {EVOGYM_SPEED_BOT_WALKER_50K}')
