@@ -303,7 +303,7 @@ def run_one(job: dict) -> dict:
                 stale.unlink()
         info['best'] = float(result.best_fitness)
     except Exception as exc:  # one broken run must not stop the bench; it is reported and re-run next time
-        info['error'] = f'{type(exc).__name__}: {exc}'
+        info['error'] = ' '.join(f'{type(exc).__name__}: {exc}'.split())  # one line per run, also here
     info['wall_s'] = time.monotonic() - t0
     return info
 
@@ -356,6 +356,10 @@ def run_bench(preset: dict, specs: Sequence[RunSpec], out: Path, workers: int, w
         + (f' ({resumed} resumed from partial bags)' if resumed else '') + f', {workers} worker(s), bags in {out}')
     if not jobs:
         return []
+    if any(METHODS[j['spec'].method].diffusion for j in jobs):
+        # A prior that cannot be loaded would fail every diffusion run: say so once, before starting.
+        from pgde_generator.prior import load_prior
+        load_prior(weights)
     finished, infos = len(todo.done), []
     ctx = multiprocessing.get_context('spawn')
     with ctx.Pool(min(workers, len(jobs)), initializer=_init_worker) as pool:
@@ -418,7 +422,11 @@ def main(argv=None) -> int:
     workers = args.workers or preset.get('workers') or os.cpu_count() or 1
     out = Path(args.out)
     t0 = time.monotonic()
-    infos = [] if args.report_only else run_bench(preset, specs, out, workers, args.weights)
+    try:
+        infos = [] if args.report_only else run_bench(preset, specs, out, workers, args.weights)
+    except (OSError, RuntimeError, ValueError) as exc:  # the generator prior is missing or does not load
+        print(f'bench: cannot start: {" ".join(str(exc).split())}', file=sys.stderr)
+        return 2
     wall = time.monotonic() - t0
     from . import bench_report
     report_dir = Path(args.report_dir) if args.report_dir else out / 'report'

@@ -169,6 +169,11 @@ def test_bad_preset_is_named(tmp_path, capsys):
     assert bench.main(['--preset', str(bad), '--out', str(tmp_path)]) == 2
     assert "method 'nope' unknown" in capsys.readouterr().err
     assert bench.main(['--preset', str(tmp_path / 'missing.yaml')]) == 2
+    good = tmp_path / 'tiny.yaml'
+    good.write_text(TINY)
+    assert bench.main(['--preset', str(good), '--out', str(tmp_path / 'out'), '--weights', str(tmp_path / 'no.pt')]) == 2
+    assert 'cannot start: no prior weights at' in capsys.readouterr().err
+    assert not (tmp_path / 'out' / 'Walker-v0').exists()  # nothing ran
 
 
 def _record(best, p_m=(0.5, 0.5, 0.6)):
