@@ -15,15 +15,16 @@ from ros_testing import record_reliability, ros2_run
 
 N_FUZZ = 1000
 CALL_TIMEOUT_S = 30
+POLL_S = 0.002
 
 
 def send_goal(client, goal):
     sent = client.send_goal_async(goal)
-    assert wait_for(sent.done, CALL_TIMEOUT_S), 'goal response'
+    assert wait_for(sent.done, CALL_TIMEOUT_S, POLL_S), 'goal response'
     handle = sent.result()
     assert handle.accepted, 'an idle evaluator accepts a goal and answers it with a result'
     result = handle.get_result_async()
-    assert wait_for(result.done, CALL_TIMEOUT_S), 'result'
+    assert wait_for(result.done, CALL_TIMEOUT_S, POLL_S), 'result'
     return result.result().result.evaluation
 
 

@@ -38,7 +38,12 @@ def ros_env(domain_id: Optional[int] = None, base: Optional[dict] = None) -> dic
 
 
 def _die_with_parent():
-    """Run in the child before exec: ask the kernel for SIGTERM when the parent dies."""
+    """Run in the child before exec: SIGINT handled normally, SIGTERM when the parent dies.
+
+    A parent started in the background of a shell (``cmd &``) ignores SIGINT, and children
+    inherit that; nodes must still stop cleanly on the SIGINT that :meth:`NodeProcess.stop` sends.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
     try:
         libc = ctypes.CDLL('libc.so.6', use_errno=True)
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)

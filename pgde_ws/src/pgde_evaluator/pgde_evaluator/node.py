@@ -54,6 +54,9 @@ PARAMETERS = {
 SPIN_PERIOD_S = 0.1      # executor wake-up period, so Ctrl-C is seen promptly
 SHUTDOWN_GRACE_S = 10.0  # longest wait on exit for a running evaluation to stop
 RESULT_FLUSH_S = 0.3     # spinning on exit after a stopped evaluation, to send its result
+# Finished goals are kept this long for a late get_result (rclpy's default, 900 s, lets thousands
+# pile up under a burst of goals and slows every wake-up of the executor).
+RESULT_TIMEOUT_S = 60
 
 
 def wrap_int64(value: int) -> int:
@@ -81,7 +84,7 @@ class EvaluatorNode(Node):
         self._server = ActionServer(
             self, EvaluateMorphology, '~/evaluate', execute_callback=self._execute,
             goal_callback=self._on_goal, cancel_callback=lambda _: CancelResponse.ACCEPT,
-            callback_group=ReentrantCallbackGroup())
+            callback_group=ReentrantCallbackGroup(), result_timeout=RESULT_TIMEOUT_S)
         self.get_logger().info(
             f'{self.evaluator_name}: serving {self.resolve_action_name()} (mode {self.mode}, task {self.task}, '
             f'{self.train_steps} steps, seed offset {self.seed_offset})')
