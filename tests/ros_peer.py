@@ -10,12 +10,12 @@ import time
 
 import rclpy
 from rclpy.action import ActionServer
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
 from pgde_interfaces.action import EvaluateMorphology
 from pgde_interfaces.msg import MorphologyBatch
 from pgde_interfaces.srv import GenerateOffspring
+from ros_testing import spin_node
 
 
 class Peer(Node):
@@ -53,16 +53,7 @@ def main():
     rclpy.init()
     node = Peer()
     print('peer ready', flush=True)
-    executor = MultiThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(node)
     return 0
 
 

@@ -64,3 +64,19 @@ def stale_shm_files():
         except OSError:
             continue
     return files - held
+
+
+def spin_node(node, shutdown_timeout_s=None):
+    """Spin a test peer's node until SIGINT; shut down cleanly (used by the peer scripts)."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+    executor = MultiThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown(timeout_sec=shutdown_timeout_s)
+        node.destroy_node()
+        rclpy.try_shutdown()

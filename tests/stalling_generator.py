@@ -5,9 +5,9 @@ import sys
 import time
 
 import rclpy
-from rclpy.executors import MultiThreadedExecutor
 
 from pgde_interfaces.srv import GenerateOffspring
+from ros_testing import spin_node
 
 
 def main():
@@ -20,15 +20,7 @@ def main():
         return response
 
     node.create_service(GenerateOffspring, 'generate_offspring', stall)
-    executor = MultiThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown(timeout_sec=1)
-        rclpy.try_shutdown()
+    spin_node(node, shutdown_timeout_s=1)
 
 
 if __name__ == '__main__':
