@@ -431,7 +431,7 @@ def main(argv=None) -> int:
     from . import bench_report
     report_dir = Path(args.report_dir) if args.report_dir else out / 'report'
     summary = bench_report.write_report(out, preset, specs, report_dir, command=' '.join(['bench'] + list(
-        sys.argv[1:] if argv is None else argv)), wall_s=wall, workers=workers)
+        sys.argv[1:] if argv is None else argv)), wall_s=wall, workers=workers, weights=args.weights)
     print(f'bench: report in {report_dir} ({", ".join(summary["files"])})')
     failed = [i for i in infos if i['error']]
     if failed:

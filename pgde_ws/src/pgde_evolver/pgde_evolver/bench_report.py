@@ -263,17 +263,19 @@ def plot_grid(task, epsilons, etas, grid, path) -> None:
 # How the bench was made.
 
 def _git_commit() -> str:
-    here = Path(__file__).resolve().parent
+    """HEAD of the checkout this module runs from, and which source files differ from it."""
+    src = Path(__file__).resolve().parent.parent.parent  # pgde_ws/src (or site-packages when installed)
     try:
-        head = subprocess.run(['git', '-C', str(here), 'rev-parse', 'HEAD'], capture_output=True, text=True,
+        head = subprocess.run(['git', '-C', str(src), 'rev-parse', 'HEAD'], capture_output=True, text=True,
                               timeout=10).stdout.strip()
-        dirty = subprocess.run(['git', '-C', str(here), 'status', '--porcelain', '--', str(here)],
-                               capture_output=True, text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(['git', '-C', str(src), 'status', '--porcelain', '--untracked-files=no', '.'],
+                               capture_output=True, text=True, timeout=10).stdout.split('\n')
     except (OSError, subprocess.SubprocessError):
-        return 'unknown (not a git checkout)'
+        head = ''
     if not head:
-        return 'unknown (not a git checkout)'
-    return head + (' (pgde_evolver has uncommitted changes)' if dirty else '')
+        return 'unknown (not run from a git checkout)'
+    changed = [line[3:] for line in dirty if line.strip()]
+    return head + (f' with uncommitted changes in {", ".join(changed)}' if changed else '')
 
 
 def _machine() -> str:
@@ -289,6 +291,27 @@ def _machine() -> str:
             f'Python {platform.python_version()}')
 
 
+def _prior_text(weights) -> str:
+    """Which generator prior the diffusion runs used: path, sha256 prefix, and its recipe's steps."""
+    import hashlib
+    try:
+        if weights is None:
+            from pgde_generator.prior import WEIGHTS_NAME, shipped_weights_dir
+            weights = shipped_weights_dir() / WEIGHTS_NAME
+        path = Path(weights)
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()[:12]
+    except (ImportError, OSError):
+        return f'{weights} (not readable now)'
+    text = f'{path} (sha256 {digest}'
+    recipe = path.with_suffix('.json')
+    try:
+        training = json.loads(recipe.read_text()).get('training', {})
+        text += f', pretrained {training.get("steps")} steps, final loss {training.get("final_loss", math.nan):.4f}'
+    except (OSError, ValueError, AttributeError, TypeError):
+        pass
+    return text + ')'
+
+
 def _fmt_duration(seconds: float) -> str:
     seconds = int(round(seconds))
     return f'{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}'
@@ -297,7 +320,7 @@ def _fmt_duration(seconds: float) -> str:
 # ---------------------------------------------------------------------------------------------
 
 def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str = 'bench', wall_s: float = math.nan,
-                 workers: int = 1) -> dict:
+                 workers: int = 1, weights=None) -> dict:
     """Write tables.md, summary.json and the plots; returns {'best': summary mapping, 'files': [...]}."""
     out, report_dir = Path(out), Path(report_dir)
     report_dir.mkdir(parents=True, exist_ok=True)
@@ -320,6 +343,7 @@ def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str 
           f'- commit: {_git_commit()}',
           f'- machine: {_machine()}; {workers} worker(s)',
           f'- evaluator: {evaluator.get("mode")} mode, {evaluator.get("steps")} env steps per evaluation',
+          f'- generator prior: {_prior_text(weights)}',
           f'- wall time of this invocation: {_fmt_duration(wall_s) if math.isfinite(wall_s) else "?"}; '
           f'sum of the runs\' own wall times: {_fmt_duration(run_wall)}',
           f'- finished runs: {len(records)} of {len(specs)}',
