@@ -174,6 +174,9 @@ class EvolverNode(Node):
                                    observers=(recorder, self), resume=resume, progress=print)
         finally:
             recorder.close()
+        for name, ev in sorted(pool.evaluators.items()):
+            self.get_logger().info(f'{name}: {ev.stats["done"]} done, {ev.stats["lost"]} lost, '
+                                   f'{ev.stats["rejected"]} rejected')
         if pool.resent_goals:
             self.get_logger().info(f'{pool.resent_goals} goals were re-sent after an evaluator was lost')
         print(f'bag: {bag_path}')

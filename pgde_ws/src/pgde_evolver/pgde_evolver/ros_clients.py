@@ -58,7 +58,6 @@ class _Evaluator:
     busy: bool = False
     # An evaluator that lost a goal (dead, paused, rejected) gets no goal before this time.
     resting_until: float = 0.0
-    lost_goals: int = 0
     stats: Dict[str, int] = field(default_factory=lambda: {'done': 0, 'lost': 0, 'rejected': 0})
 
 
