@@ -60,7 +60,7 @@ class GuidanceConfig:
     request that cannot find ``count`` new bodies fails.
     """
 
-    lam: float = 20.0
+    lam: float = 30.0
     rho: float = 0.2
     t_thresh: int = 60
     eps: float = 1e-3

@@ -3,10 +3,10 @@
 * :class:`NoisePredictor` eps_theta(x_t, t): the DDPM prior (noise prediction).
 * :class:`PreferenceRegressor` s_phi(x_t, t) -> [0, 1] (eq. 2).
 
-Bodies are 5x5, so the trunk is a plain residual conv net at full resolution (a
-U-Net's down-sampling has nothing to gain on 5x5): a 3x3 input conv, ``blocks``
-residual blocks of two 3x3 convs with the diffusion step added after the first,
-which gives every output a receptive field over the whole grid.  No batch or
+Bodies are 5x5, so the trunk is a residual conv net at full resolution (a
+U-Net's down-sampling has nothing to gain on 5x5): a 3x3 input conv, then
+``blocks`` residual blocks of two 3x3 convs with the diffusion step added after
+the first and a linear mixing over all grid positions between them.  No batch or
 group norm: each sample's output (and so its guidance gradient) depends on that
 sample only.
 """
@@ -32,26 +32,35 @@ def step_embedding(t: torch.Tensor, dim: int) -> torch.Tensor:
 
 
 class ResBlock(nn.Module):
-    def __init__(self, channels: int):
+    """conv -> + step embedding -> + spatial mixing -> conv, with a skip connection.
+
+    The spatial mixing is one linear map over the H*W positions, shared by all
+    channels (an MLP-Mixer token-mixing layer): it lets every block see the whole
+    grid at once, which the validity rule (one connected piece) needs.
+    """
+
+    def __init__(self, channels: int, shape: tuple):
         super().__init__()
         self.conv1 = nn.Conv2d(channels, channels, 3, padding=1)
         self.conv2 = nn.Conv2d(channels, channels, 3, padding=1)
         self.step = nn.Linear(channels, channels)
+        self.mix = nn.Linear(shape[0] * shape[1], shape[0] * shape[1])
 
     def forward(self, h: torch.Tensor, emb: torch.Tensor) -> torch.Tensor:
         z = self.conv1(F.silu(h)) + self.step(emb)[:, :, None, None]
+        z = z + self.mix(F.silu(z).flatten(2)).view_as(z)
         return h + self.conv2(F.silu(z))
 
 
 class TimeConvTrunk(nn.Module):
     """x (N, 1, H, W), t (N,) -> features (N, channels, H, W)."""
 
-    def __init__(self, channels: int, blocks: int):
+    def __init__(self, channels: int, blocks: int, shape: tuple):
         super().__init__()
         self.channels = channels
         self.inp = nn.Conv2d(1, channels, 3, padding=1)
         self.embed = nn.Sequential(nn.Linear(channels, channels), nn.SiLU(), nn.Linear(channels, channels))
-        self.blocks = nn.ModuleList(ResBlock(channels) for _ in range(blocks))
+        self.blocks = nn.ModuleList(ResBlock(channels, shape) for _ in range(blocks))
 
     def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         emb = self.embed(step_embedding(t, self.channels))
@@ -64,9 +73,9 @@ class TimeConvTrunk(nn.Module):
 class NoisePredictor(nn.Module):
     """eps_theta(x_t, t): predicts the noise that eq. 3 added to x_0."""
 
-    def __init__(self, channels: int = 48, blocks: int = 3):
+    def __init__(self, shape: tuple = (5, 5), channels: int = 48, blocks: int = 3):
         super().__init__()
-        self.trunk = TimeConvTrunk(channels, blocks)
+        self.trunk = TimeConvTrunk(channels, blocks, shape)
         self.out = nn.Conv2d(channels, 1, 3, padding=1)
 
     def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
@@ -84,7 +93,7 @@ class PreferenceRegressor(nn.Module):
 
     def __init__(self, shape: tuple = (5, 5), channels: int = 32, blocks: int = 2):
         super().__init__()
-        self.trunk = TimeConvTrunk(channels, blocks)
+        self.trunk = TimeConvTrunk(channels, blocks, shape)
         self.reduce = nn.Conv2d(channels, self.REDUCED, 1)
         self.head = nn.Linear(self.REDUCED * shape[0] * shape[1], 1)
 

@@ -71,7 +71,7 @@ def main(argv=None) -> None:
     p.add_argument('--out', type=Path, default=shipped_weights_dir(), help='output folder (default: the shipped one)')
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--data', type=int, default=50_000, help='number of feasible training bodies')
-    p.add_argument('--steps', type=int, default=12_000)
+    p.add_argument('--steps', type=int, default=10_000)
     p.add_argument('--batch', type=int, default=256)
     p.add_argument('--lr', type=float, default=2e-3)
     p.add_argument('--T', type=int, default=PriorArch.T)

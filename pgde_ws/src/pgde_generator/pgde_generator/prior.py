@@ -62,7 +62,7 @@ def shipped_weights_dir() -> Path:
 
 
 def build_prior(arch: PriorArch) -> Prior:
-    return Prior(NoisePredictor(arch.channels, arch.blocks), CosineSchedule(arch.T), arch)
+    return Prior(NoisePredictor(arch.shape, arch.channels, arch.blocks), CosineSchedule(arch.T), arch)
 
 
 def save_prior(prior: Prior, path: Union[str, Path]) -> None:
