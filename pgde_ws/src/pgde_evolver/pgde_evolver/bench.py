@@ -427,7 +427,7 @@ def main(argv=None) -> int:
     except (OSError, RuntimeError, ValueError) as exc:  # the generator prior is missing or does not load
         print(f'bench: cannot start: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
-    wall = time.monotonic() - t0
+    wall = math.nan if args.report_only else time.monotonic() - t0
     from . import bench_report
     report_dir = Path(args.report_dir) if args.report_dir else out / 'report'
     summary = bench_report.write_report(out, preset, specs, report_dir, command=' '.join(['bench'] + list(

@@ -46,6 +46,7 @@ class RunRecord:
     evaluations: int
     budget: int
     failed: int                 # failed evaluations
+    init_best: float = math.nan  # best of the initial population (the same for every method of a seed)
 
     @property
     def complete(self) -> bool:
@@ -66,7 +67,7 @@ def record_of(bag: Path) -> Optional[RunRecord]:
     return RunRecord(best=float(s[-1].best_fitness), curve=curve, generations=[g.index for g in s],
                      p_m=[g.p_m for g in s], wall_s=float(s[-1].wall_time_s), evaluations=s[-1].evaluations_used,
                      budget=int(contents.parameters.get('budget', s[-1].budget)),
-                     failed=sum(not r.ok for g in s for r in g.offspring))
+                     failed=sum(not r.ok for g in s for r in g.offspring), init_best=float(s[0].best_fitness))
 
 
 def collect(out: Path, specs) -> Dict[tuple, RunRecord]:
@@ -123,6 +124,10 @@ def seeds_table(records, tasks, labels) -> str:
     lines = ['| Task | Method | ' + ' | '.join(f'seed {s}' for s in seeds) + ' | evals | wall (s, mean) |',
              '|---|---|' + '---:|' * (len(seeds) + 2)]
     for task in tasks:
+        init = {k[2]: records[k].init_best for k in records if k[0] == task}
+        if init:
+            lines.append(f'| {task} | (initial population) | '
+                         + ' | '.join(f'{init[s]:.3f}' if s in init else '-' for s in seeds) + ' | | |')
         for m in labels:
             recs = {k[2]: records[k] for k in records if k[0] == task and k[1] == m}
             if not recs:
@@ -319,6 +324,21 @@ def _fmt_duration(seconds: float) -> str:
 
 # ---------------------------------------------------------------------------------------------
 
+def _group_cells(preset: dict, group: str, specs):
+    """Tasks and methods of a preset group (Table I or II) that the bench ran, in the preset's order.
+
+    From the preset, not from the runs' groups: a run asked by two groups (PGDE is in both tables)
+    is run once, under the first.
+    """
+    from .bench import short_task
+    ran_tasks, ran_labels = {s.task for s in specs}, {s.label for s in specs}
+    cells = preset.get(group) or {}
+    tasks = [short_task(t) for t in cells.get('tasks', []) if short_task(t) in ran_tasks]
+    methods = [m for m in cells.get('methods', []) if m in ran_labels]
+    tasks = [t for t in tasks if any(s.task == t and s.label in methods for s in specs)]
+    return tasks, methods
+
+
 def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str = 'bench', wall_s: float = math.nan,
                  workers: int = 1, weights=None) -> dict:
     """Write tables.md, summary.json and the plots; returns {'best': summary mapping, 'files': [...]}."""
@@ -344,16 +364,14 @@ def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str 
           f'- machine: {_machine()}; {workers} worker(s)',
           f'- evaluator: {evaluator.get("mode")} mode, {evaluator.get("steps")} env steps per evaluation',
           f'- generator prior: {_prior_text(weights)}',
-          f'- wall time of this invocation: {_fmt_duration(wall_s) if math.isfinite(wall_s) else "?"}; '
+          f'- wall time of this invocation: {_fmt_duration(wall_s) if math.isfinite(wall_s) else "(report only)"}; '
           f'sum of the runs\' own wall times: {_fmt_duration(run_wall)}',
           f'- finished runs: {len(records)} of {len(specs)}',
           '', 'Best fitness = best of the final population. mean(std) over seeds, std with ddof=1; '
               'bold = best mean of the row; "n=k" marks a cell with fewer seeds than the row\'s others.', '']
 
-    comp = groups['comparison']
-    if comp:
-        tasks = list(dict.fromkeys(s.task for s in comp))
-        methods = list(dict.fromkeys(s.label for s in comp))
+    tasks, methods = _group_cells(preset, 'comparison', specs)
+    if tasks and methods:
         md += [comparison_table(records, tasks, methods, '## Table I: comparison (mean(std) of best fitness)'), '']
         check = ordering_check(records, tasks)
         if check.count('\n') > 1:  # a row for at least one task with all four methods
@@ -363,10 +381,8 @@ def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str 
         for task in tasks:
             if plot_curves(records, task, methods, report_dir / f'curves_{task}.png'):
                 files.append(f'curves_{task}.png')
-    abl = groups['ablation']
-    if abl:
-        tasks = list(dict.fromkeys(s.task for s in abl))
-        methods = list(dict.fromkeys(s.label for s in abl))
+    tasks, methods = _group_cells(preset, 'ablation', specs)
+    if tasks and methods:
         md += [comparison_table(records, tasks, methods, '## Table II: ablation (mean(std) of best fitness)'), '']
         for task in tasks:
             if plot_curves(records, task, methods, report_dir / f'curves_ablation_{task}.png'):
@@ -418,7 +434,10 @@ def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str 
                 plot_grid(task, epsilons, etas, grid, report_dir / f'sweep_eps_eta_{task}.png')
                 files.append(f'sweep_eps_eta_{task}.png')
 
-    md += ['## Per seed (best fitness of each run)', '', seeds_table(records, order, labels), '']
+    md += ['## Per seed (best fitness of each run)', '',
+           'The "(initial population)" row is the best of the initial random bodies, which every method of a '
+           'seed shares (generation 0): what a method adds is its value minus this one.', '',
+           seeds_table(records, order, labels), '']
     (report_dir / 'tables.md').write_text('\n'.join(md))
     files.insert(0, 'tables.md')
     return {'best': best, 'files': files}

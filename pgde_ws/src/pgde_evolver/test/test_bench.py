@@ -203,3 +203,15 @@ def test_sweep_label_names_only_changed_parameters():
     defaults = EvolutionConfig()
     assert bench.sweep_label('pgde', {'epsilon': 1e-3, 'eta': 0.1}, defaults) == 'pgde'
     assert bench.sweep_label('pgde', {'epsilon': 1e-3, 'eta': 0.2}, defaults) == 'pgde-eps0.001-eta0.2'
+
+
+def test_table_columns_come_from_the_preset_even_for_runs_shared_by_two_tables():
+    preset = bench.load_preset('quick')
+    specs = bench.run_specs(preset)
+    # PGDE on Pusher is run once, under the comparison, yet it is Table II's last column too
+    assert [s.group for s in specs if s.task == 'Pusher-v0' and s.label == 'pgde'] == ['comparison'] * 3
+    assert bench_report._group_cells(preset, 'ablation', specs) == (
+        ['Pusher-v0'], ['pgde-no-conf', 'pgde-fixed-ratio', 'pgde-binary', 'pgde'])
+    only_ga = bench.run_specs(preset, methods=['ga'])
+    assert bench_report._group_cells(preset, 'comparison', only_ga) == (['Walker-v0', 'Pusher-v0'], ['ga'])
+    assert bench_report._group_cells(preset, 'ablation', only_ga) == ([], [])
