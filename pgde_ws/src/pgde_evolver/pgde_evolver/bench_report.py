@@ -20,7 +20,7 @@ import math
 import os
 import platform
 import subprocess
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
@@ -47,6 +47,11 @@ class RunRecord:
     budget: int
     failed: int                 # failed evaluations
     init_best: float = math.nan  # best of the initial population (the same for every method of a seed)
+    best_origin: str = ''       # operator that made the final best body: init, mutation, diffusion, random
+    new_best: Dict[str, int] = field(default_factory=dict)  # offspring that raised the best-so-far, by origin
+    confidence: float = math.nan  # mean over generations of the generator's mean confidence (eq. 6)
+    regressor_loss: float = math.nan  # mean over generations of the regressor's loss (eq. 4)
+    generator_failures: int = 0
 
     @property
     def complete(self) -> bool:
@@ -62,12 +67,29 @@ def record_of(bag: Path) -> Optional[RunRecord]:
     s = contents.summaries
     if not s:
         return None
-    values = [r.fitness if r.ok else math.nan for g in s for r in g.offspring]
+    results = [r for g in s for r in g.offspring]
+    values = [r.fitness if r.ok else math.nan for r in results]
     curve = np.fmax.accumulate(np.array(values, dtype=float)) if values else np.zeros(0)
+    init = s[0].offspring
+    top, new_best = max((r.fitness for r in init if r.ok), default=-math.inf), {}
+    for r in results[len(init):]:  # offspring after the initial population, in evaluation order
+        if r.ok and r.fitness > top:
+            new_best[r.candidate.origin] = new_best.get(r.candidate.origin, 0) + 1
+            top = r.fitness
+    reports = list(contents.reports.values())
+
+    def mean_of(key):
+        v = [float(x.get(key, math.nan)) for x in reports if not x.get('failed')]
+        v = [x for x in v if math.isfinite(x)]
+        return float(np.mean(v)) if v else math.nan
+
     return RunRecord(best=float(s[-1].best_fitness), curve=curve, generations=[g.index for g in s],
                      p_m=[g.p_m for g in s], wall_s=float(s[-1].wall_time_s), evaluations=s[-1].evaluations_used,
                      budget=int(contents.parameters.get('budget', s[-1].budget)),
-                     failed=sum(not r.ok for g in s for r in g.offspring), init_best=float(s[0].best_fitness))
+                     failed=sum(not r.ok for r in results), init_best=float(s[0].best_fitness),
+                     best_origin=s[-1].best.origin if s[-1].best is not None else '', new_best=new_best,
+                     confidence=mean_of('mean_confidence'), regressor_loss=mean_of('regressor_loss'),
+                     generator_failures=sum(1 for x in reports if x.get('failed')))
 
 
 def collect(out: Path, specs) -> Dict[tuple, RunRecord]:
@@ -136,6 +158,32 @@ def seeds_table(records, tasks, labels) -> str:
             evals = next(iter(recs.values())).budget
             wall = np.mean([r.wall_s for r in recs.values()])
             lines.append(f'| {task} | {_title(m)} | ' + ' | '.join(cells) + f' | {evals} | {wall:.0f} |')
+    return '\n'.join(lines)
+
+
+def diagnostics_table(records, tasks, labels) -> str:
+    """Per task and method, over seeds: where the best bodies came from, and the generator's figures."""
+    lines = ['| Task | Method | final best made by | new-best offspring by origin | mean confidence | '
+             'regressor loss | generator failures |', '|---|---|---|---|---:|---:|---:|']
+    for task in tasks:
+        for m in labels:
+            recs = [records[k] for k in sorted(records) if k[0] == task and k[1] == m]
+            if not recs:
+                continue
+            origins, gains = {}, {}
+            for r in recs:
+                origins[r.best_origin] = origins.get(r.best_origin, 0) + 1
+                for o, n in r.new_best.items():
+                    gains[o] = gains.get(o, 0) + n
+
+            def mean(values, digits):
+                values = [v for v in values if math.isfinite(v)]
+                return f'{np.mean(values):.{digits}f}' if values else '-'  # '-': no generator in this method
+
+            lines.append(f'| {task} | {_title(m)} | ' + ', '.join(f'{o} {n}' for o, n in sorted(origins.items()))
+                         + ' | ' + (', '.join(f'{o} {n}' for o, n in sorted(gains.items())) or 'none')
+                         + f' | {mean([r.confidence for r in recs], 3)} | {mean([r.regressor_loss for r in recs], 4)}'
+                         + f' | {sum(r.generator_failures for r in recs)} |')
     return '\n'.join(lines)
 
 
@@ -434,6 +482,11 @@ def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str 
                 plot_grid(task, epsilons, etas, grid, report_dir / f'sweep_eps_eta_{task}.png')
                 files.append(f'sweep_eps_eta_{task}.png')
 
+    md += ['## Search diagnostics (summed over seeds)', '',
+           '"final best made by": the operator that made each run\'s final best body; "new-best offspring": '
+           'offspring (after the initial population) that raised the run\'s best-so-far fitness, by operator; '
+           'confidence (eq. 6) and regressor loss (eq. 4): the generator\'s reports, mean over generations.', '',
+           diagnostics_table(records, order, labels), '']
     md += ['## Per seed (best fitness of each run)', '',
            'The "(initial population)" row is the best of the initial random bodies, which every method of a '
            'seed shares (generation 0): what a method adds is its value minus this one.', '',

@@ -76,6 +76,11 @@ def test_tiny_bench_writes_tables_plots_json_then_resumes_nothing(tiny, capsys):
     assert row.count('**') == 2  # exactly one best cell in bold
     mean = np.mean(summary['Walker-v0']['ga'])
     assert f'{mean:.2f}(' in row
+    diag = next(l for l in tables.splitlines() if l.startswith('| Walker-v0 | PGDE |') and 'confidence' not in l
+                and l.count('|') == 8)
+    assert diag.split('|')[-2].strip() == '0'  # no generator failures; GA has no generator figures:
+    assert next(l for l in tables.splitlines() if l.startswith('| Walker-v0 | GA |') and l.count('|') == 8) \
+        .split('|')[5].strip() == '-'
     for name in ('curves_Walker-v0.png', 'pm_Walker-v0.png'):
         assert is_png(out / 'report' / name)
 
