@@ -50,13 +50,11 @@ def processes(tmp_path):
 
     group = Group()
     yield group
-    killed = False
     for proc in group.started:
-        killed |= proc.alive()
         proc.stop()
-    if killed:
-        clean_shm()
-
+    # Tests kill nodes on purpose (SIGKILL leaves Fast DDS segments behind); remove what no live
+    # process holds, so that the next test (and the soak test's check) starts clean.
+    clean_shm()
 
 def pytest_terminal_summary(terminalreporter):
     """Print (and save) the reliability table that the fault, fuzz and soak tests filled."""

@@ -45,27 +45,6 @@ def reliability_table():
     return '\n'.join(lines)
 
 
-def stale_shm_files():
-    """Fast DDS files in /dev/shm that no live process has open or mapped (left by a dead one)."""
-    import os
-    shm = Path('/dev/shm')
-    files = {str(p) for p in shm.glob('fastrtps_*')}
-    held = set()
-    for proc in Path('/proc').iterdir():
-        if not proc.name.isdigit():
-            continue
-        try:
-            for fd in (proc / 'fd').iterdir():
-                try:
-                    held.add(os.readlink(fd))
-                except OSError:
-                    pass
-            held.update(line.split()[-1] for line in (proc / 'maps').read_text().splitlines() if '/dev/shm/' in line)
-        except OSError:
-            continue
-    return files - held
-
-
 def spin_node(node, shutdown_timeout_s=None):
     """Spin a test peer's node until SIGINT; shut down cleanly (used by the peer scripts)."""
     import rclpy

@@ -10,11 +10,11 @@ import threading
 
 import psutil
 
-from pgde_core.processes import wait_for
+from pgde_core.processes import stale_shm_files, wait_for
 from pgde_interfaces.msg import Evaluation, Generation
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from ros_testing import read_bag_topics, record_reliability, ros2_run, stale_shm_files
+from ros_testing import read_bag_topics, record_reliability, ros2_run
 from test_evolver_ros import bag_of, check_complete, finish, start_evolver
 
 LONG = os.environ.get('PGDE_LONG_TESTS') == '1'

@@ -112,16 +112,60 @@ def fastdds_tool() -> Optional[str]:
     return str(here) if here.exists() else shutil.which('fastdds')
 
 
+SHM_DIR = Path('/dev/shm')
+
+
+def _files_held_by_live_processes() -> set:
+    """Paths under /dev/shm that some live process has open or mapped."""
+    held = set()
+    for proc in Path('/proc').iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            for fd in (proc / 'fd').iterdir():
+                try:
+                    held.add(os.readlink(fd))
+                except OSError:
+                    pass
+            held.update(line.split(None, 5)[-1] for line in (proc / 'maps').read_text().splitlines()
+                        if str(SHM_DIR) + '/' in line)
+        except OSError:
+            continue
+    return held
+
+
+def stale_shm_files() -> set:
+    """Fast DDS files of this user in /dev/shm that no live process holds (left by killed nodes)."""
+    uid = os.getuid()
+    files = set()
+    for path in list(SHM_DIR.glob('fastrtps_*')) + list(SHM_DIR.glob('sem.fastrtps_*')):
+        try:
+            if path.stat().st_uid == uid:
+                files.add(str(path))
+        except OSError:
+            pass
+    held = _files_held_by_live_processes()
+    # A port's mutex (sem.fastrtps_portN_mutex) is stale when its port segment is.
+    return {f for f in files - held
+            if not Path(f).name.startswith('sem.') or str(SHM_DIR / Path(f).name[4:-6]) not in held}
+
+
 def clean_shm(timeout: float = 20.0) -> None:
     """Remove Fast DDS shared-memory files that no live process holds (left by killed nodes).
 
-    ``fastdds shm clean`` only deletes segments whose lock is free, so nodes still running
-    (ours or anyone's) keep theirs.
+    ``fastdds shm clean`` removes zombie segments; port segments of a killed process (and their
+    semaphores) it leaves, so those are removed here, only this user's and only when no live
+    process has them open or mapped.
     """
     tool = fastdds_tool()
     if tool:
         subprocess.run([tool, 'shm', 'clean'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                        timeout=timeout, check=False)
+    for path in stale_shm_files():
+        try:
+            os.unlink(path)
+        except OSError:
+            pass
 
 
 def wait_for(predicate, timeout: float, interval: float = 0.1) -> bool:
