@@ -58,8 +58,10 @@ def test_body_image_uses_evogym_colours():
 
 @pytest.mark.parametrize('name', ['quick', 'paper'])
 def test_params_files_are_valid_run_configs(name):
-    params = yaml.safe_load((PARAMS_DIR / f'{name}.yaml').read_text())['/**']['ros__parameters']
-    params.pop('mode')  # the evaluator's parameter
-    cfg = EvolutionConfig.from_dict(params)
+    from pgde_evolver.node import NODE_PARAMETERS
+    params = yaml.safe_load((PARAMS_DIR / f'{name}.yaml').read_text())['/**/evolver']['ros__parameters']
+    run = {k: v for k, v in params.items() if k not in NODE_PARAMETERS}
+    assert params['evaluator_mode'] in ('ppo', 'open_loop')
+    cfg = EvolutionConfig.from_dict(run)  # refuses unknown keys, checks every value
     assert cfg.budget == {'quick': 60, 'paper': 100}[name]
     assert (cfg.eta, cfg.epsilon) == (0.1, 1e-3)
