@@ -19,7 +19,6 @@ setup(
     maintainer_email='pgde@example.org',
     description='Voxel soft-body simulator, EvoGym-style tasks, PPO evaluation and the evaluator node.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={'console_scripts': [
         'bench_sim = pgde_evaluator.bench_sim:main',
         'evaluator = pgde_evaluator.node:main',

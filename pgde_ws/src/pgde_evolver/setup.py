@@ -19,7 +19,6 @@ setup(
     maintainer_email='pgde@example.org',
     description='PGDE evolution loop, MCAP recording, resume, replay, report and the evolver node.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={'console_scripts': [
         'evolver = pgde_evolver.node:main',
         'replay = pgde_evolver.replay:main',

@@ -18,6 +18,5 @@ setup(
     maintainer_email='pgde@example.org',
     description='PGDE offspring generator: DDPM prior, preference regressor, guided sampling, generator node.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={'console_scripts': ['generator = pgde_generator.node:main']},
 )

@@ -145,8 +145,13 @@ def main(argv=None) -> int:
         print('report: no GIF (' + ('--gif-mode none' if best is not None else 'no best body') + ')')
     else:
         try:
+            # Refit with the seed of the best body's recorded evaluation: with the evaluator mode
+            # of the run, the GIF shows the controller that earned the recorded fitness.
+            recorded = next((r for r in contents.evaluations if r.ok and r.candidate.id == best.id), None)
+            seed = recorded.candidate.seed if recorded else int(contents.parameters.get('seed', 0))
             print('report: ' + save_best_gif(best.body, str(contents.parameters.get('task')), args.gif_mode,
-                                             int(contents.parameters.get('seed', 0)), out / 'best.gif'))
+                                             seed, out / 'best.gif')
+                  + (f' (recorded fitness {recorded.fitness:.3f})' if recorded else ''))
             written.append('best.gif')
         except ImportError as exc:
             print(f'report: no GIF: pgde_evaluator is not available ({exc})')
