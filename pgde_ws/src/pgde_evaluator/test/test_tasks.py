@@ -150,3 +150,17 @@ def test_floor_observation_sees_the_steps_below():
     u._c = np.array([2.05, 0.95, 0.0, 0.0])          # above column 20 (top 1.0, right of it 0.9)
     f = u.floor()
     assert f[5] == pytest.approx(0.5) and f[6] == pytest.approx(0.05) and f[0] == pytest.approx(0.5)
+
+
+def test_falling_off_the_world_ends_the_episode():
+    from pgde_evaluator.tasks.base import OUT_OF_WORLD_Y
+    env = make('Walker-v0')
+    env.reset(seed=0)
+    env.unwrapped.sim.push_robot((-6.0, 6.0))   # thrown over Walker's left edge
+    for step in range(500):
+        _, _, term, trunc, _ = env.step(np.ones(env.action_space.shape))
+        if term or trunc:
+            break
+    x, y = env.unwrapped.com()
+    assert term and not trunc and step < 499
+    assert x < 0 and y < OUT_OF_WORLD_Y

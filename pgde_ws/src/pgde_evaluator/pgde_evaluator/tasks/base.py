@@ -26,6 +26,10 @@ from ..terrain import TaskWorld, load_world
 FLOOR_COLUMNS = 11          # EvoGym's floor observation width (voxel columns)
 FLOOR_CLIP = 0.5            # EvoGym's clip of the floor distance
 TWO_PI = 2.0 * math.pi
+# Every world's terrain lies at y >= 0; a robot whose centre of mass is this far below has fallen
+# off the world (e.g. over Walker's left edge) and would otherwise fall forever, keeping its
+# horizontal speed and collecting Δx reward for nothing.  Such an episode ends there.
+OUT_OF_WORLD_Y = -0.5
 
 
 class VoxelEnv(gym.Env):
@@ -92,6 +96,7 @@ class VoxelEnv(gym.Env):
         if not np.isfinite(self._c).all():   # never seen in the stability sweep; fail loudly if it happens
             raise FloatingPointError(f'{self.task}: simulation became non-finite at t={self.sim.time:.3f}')
         reward, terminated = self._reward()
+        terminated = terminated or self._c[1] < OUT_OF_WORLD_Y
         return self._observe(), float(reward), bool(terminated), False, {}
 
     def render(self):
