@@ -23,6 +23,7 @@ seed:=...``) against the evaluators on the graph; their bags feed the same repor
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import multiprocessing
@@ -104,7 +105,7 @@ class RunSpec:
     method: str
     seed: int
     overrides: tuple = ()   # ((parameter, value), ...) on top of the preset's evolution settings
-    group: str = 'comparison'
+    groups: tuple = ('comparison',)  # every part of the bench that asks for this run (Table I, II, sweeps)
 
     def bag_path(self, out: Path) -> Path:
         return Path(out) / self.task / self.label / f'seed{self.seed}.mcap'
@@ -173,12 +174,16 @@ def run_specs(preset: dict, methods: Optional[Sequence[str]] = None, tasks: Opti
                     if keep_task(task):
                         cells.append((short_task(task), sweep_label('pgde', over, defaults), 'pgde',
                                       tuple(over.items()), 'sweep_eps_eta'))
-    specs, known = [], set()
+    specs, known = [], {}
     for seed in seeds:
         for task, label, method, over, group in cells:
-            if (task, label, seed) not in known:  # the same run asked by two groups is run once
-                known.add((task, label, seed))
-                specs.append(RunSpec(task, label, method, int(seed), over, group))
+            key = (task, label, seed)
+            if key not in known:
+                known[key] = len(specs)
+                specs.append(RunSpec(task, label, method, int(seed), over, (group,)))
+            elif group not in specs[known[key]].groups:  # the same run asked by two groups is run once
+                first = specs[known[key]]
+                specs[known[key]] = dataclasses.replace(first, groups=first.groups + (group,))
     return specs
 
 

@@ -373,11 +373,7 @@ def _fmt_duration(seconds: float) -> str:
 # ---------------------------------------------------------------------------------------------
 
 def _group_cells(preset: dict, group: str, specs):
-    """Tasks and methods of a preset group (Table I or II) that the bench ran, in the preset's order.
-
-    From the preset, not from the runs' groups: a run asked by two groups (PGDE is in both tables)
-    is run once, under the first.
-    """
+    """Tasks and methods of a preset group (Table I or II) that the bench ran, in the preset's order."""
     from .bench import short_task
     ran_tasks, ran_labels = {s.task for s in specs}, {s.label for s in specs}
     cells = preset.get(group) or {}
@@ -395,7 +391,12 @@ def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str 
     records = collect(out, specs)
     order = list(dict.fromkeys(s.task for s in specs))
     labels = list(dict.fromkeys(s.label for s in specs))
-    groups = {g: [s for s in specs if s.group == g] for g in ('comparison', 'ablation', 'sweep_pm', 'sweep_eps_eta')}
+    groups = {g: [s for s in specs if g in s.groups] for g in ('sweep_pm', 'sweep_eps_eta')}
+    from .bench import run_config
+
+    def setting(spec, name):  # a sweep point's parameter value, as its run used it
+        return getattr(run_config(preset, spec, out), name)
+
     files = []
 
     best = {t: {m: _values(records, t, m) for m in labels if _values(records, t, m)} for t in order}
@@ -446,11 +447,12 @@ def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str 
                            '| Task | p_m | mean(std) | n |', '|---|---:|---:|---:|']
         for task in dict.fromkeys(s.task for s in sweep):
             points = []
-            for s in dict.fromkeys((s.label, dict(s.overrides)['p_m0']) for s in sweep if s.task == task):
-                v = _values(records, task, s[0])
+            for label, p_m in sorted(dict.fromkeys((s.label, setting(s, 'p_m0')) for s in sweep if s.task == task),
+                                     key=lambda cell: cell[1]):
+                v = _values(records, task, label)
                 if v:
-                    points.append((s[1],) + _mean_std(v))
-                    table.append(f'| {task} | {s[1]:g} | {points[-1][1]:.2f}({points[-1][2]:.2f}) | {len(v)} |')
+                    points.append((p_m,) + _mean_std(v))
+                    table.append(f'| {task} | {p_m:g} | {points[-1][1]:.2f}({points[-1][2]:.2f}) | {len(v)} |')
             adaptive = _values(records, task, 'pgde')
             if adaptive:
                 table.append(f'| {task} | adaptive (PGDE) | {_mean_std(adaptive)[0]:.2f}({_mean_std(adaptive)[1]:.2f})'
@@ -464,7 +466,7 @@ def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str 
     grid_specs = groups['sweep_eps_eta']
     if grid_specs:
         for task in dict.fromkeys(s.task for s in grid_specs):
-            cells = {tuple(v for _, v in s.overrides): s.label for s in grid_specs if s.task == task}
+            cells = {(setting(s, 'epsilon'), setting(s, 'eta')): s.label for s in grid_specs if s.task == task}
             epsilons = sorted({e for e, _ in cells})
             etas = sorted({h for _, h in cells})
             grid = np.full((len(epsilons), len(etas)), np.nan)

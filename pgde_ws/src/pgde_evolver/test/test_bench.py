@@ -5,6 +5,7 @@ nothing; a truncated bag is resumed to the same result; presets expand to valid 
 import json
 import math
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -145,10 +146,14 @@ def test_run_specs_dedupe_sweeps_and_filters():
     assert len(specs) == (2 * 4 + 3) * 3
     assert len({(s.task, s.label, s.seed) for s in specs}) == len(specs)
     assert [s.seed for s in specs] == sorted(s.seed for s in specs)  # seed-major
-    labels = {s.label for s in bench.run_specs(preset, sweep_pm=[0.3, 0.5, 0.7])}
-    assert {'pgde-pm0.3', 'pgde-pm0.7'} <= labels and 'pgde-pm0.5' not in labels  # p_m0 0.5 = pgde-fixed-ratio
-    grid = [s for s in bench.run_specs(preset, sweep_eps_eta=True) if s.group == 'sweep_eps_eta']
-    assert len(grid) == (3 * 3 - 1) * 3  # the (1e-3, 0.1) point is PGDE itself, run once
+    sweep = [s for s in bench.run_specs(preset, sweep_pm=[0.3, 0.5, 0.7]) if 'sweep_pm' in s.groups]
+    # p_m0 0.5 is pgde-fixed-ratio's own setting: that run (from Table II) is the sweep's 0.5 point
+    assert sorted({(s.label, bench.run_config(preset, s, Path('x')).p_m0) for s in sweep}) == [
+        ('pgde-fixed-ratio', 0.5), ('pgde-pm0.3', 0.3), ('pgde-pm0.7', 0.7)]
+    grid = [s for s in bench.run_specs(preset, sweep_eps_eta=True) if 'sweep_eps_eta' in s.groups]
+    assert len(grid) == 3 * 3 * 3
+    assert {s.groups for s in grid if s.label == 'pgde'} == {('comparison', 'ablation', 'sweep_eps_eta')}
+    # the (1e-3, 0.1) point is PGDE itself, run once for Table I, Table II and the grid
     assert {s.label for s in grid} >= {'pgde-eps0.0001-eta0.05', 'pgde-eps0.01-eta0.2'}
     only = bench.run_specs(preset, methods=['ga'], tasks=['pgde/Walker-v0'], seeds=[7])
     assert [(s.task, s.label, s.seed) for s in only] == [('Walker-v0', 'ga', 7)]
@@ -214,7 +219,7 @@ def test_table_columns_come_from_the_preset_even_for_runs_shared_by_two_tables()
     preset = bench.load_preset('quick')
     specs = bench.run_specs(preset)
     # PGDE on Pusher is run once, under the comparison, yet it is Table II's last column too
-    assert [s.group for s in specs if s.task == 'Pusher-v0' and s.label == 'pgde'] == ['comparison'] * 3
+    assert [s.groups for s in specs if s.task == 'Pusher-v0' and s.label == 'pgde'] == [('comparison', 'ablation')] * 3
     assert bench_report._group_cells(preset, 'ablation', specs) == (
         ['Pusher-v0'], ['pgde-no-conf', 'pgde-fixed-ratio', 'pgde-binary', 'pgde'])
     only_ga = bench.run_specs(preset, methods=['ga'])
