@@ -10,6 +10,10 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>pgde_interfaces</exec_depend>
   <exec_depend>pgde_core</exec_depend>
+  <!-- local evaluators/generator it starts, the report's GIF, the in-process bench -->
+  <exec_depend>pgde_evaluator</exec_depend>
+  <exec_depend>pgde_generator</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
