@@ -21,6 +21,7 @@ finds them all by action type.
 
 from __future__ import annotations
 
+import signal
 import threading
 import time
 
@@ -165,6 +166,9 @@ def main(args=None):
     # SIGINT the running goal stops at its next env step and is ABORTED with 'evaluator is shutting
     # down', so its sender learns at once and can re-send it elsewhere; then the node exits 0.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    # Python installs its KeyboardInterrupt handler only when SIGINT was not ignored at start-up;
+    # a node launched from a backgrounded shell inherits "ignore" and would never stop on SIGINT.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         node = EvaluatorNode()
     except ValueError as exc:
