@@ -7,7 +7,7 @@ from ros_testing import record_reliability, ros2_run
 CASES = [
     ('pgde_evolver', 'evolver', 'budget: "many"', 'budget'),
     ('pgde_evolver', 'evolver', 'budget: -5', 'budget'),
-    ('pgde_evolver', 'evolver', 'p_min: 0.9', 'p_m'),
+    ('pgde_evolver', 'evolver', 'p_min: 0.9', 'p_min'),
     ('pgde_evolver', 'evolver', 'method: evolution-strategy', 'method'),
     ('pgde_evolver', 'evolver', 'budgett: 100', 'budgett'),
     ('pgde_evaluator', 'evaluator', 'train_steps: "lots"', 'train_steps'),
