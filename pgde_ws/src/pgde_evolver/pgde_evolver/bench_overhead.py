@@ -48,7 +48,7 @@ def in_process(config: EvolutionConfig, mode: str):
     def evaluate_batch(candidates):
         out = []
         for c in candidates:
-            o = evaluate_body(c.body, config.task, mode, 0, c.seed)
+            o = evaluate_body(c.body, config.task, mode, None, c.seed)  # None: the mode's default, as a goal's 0
             out.append(EvalResult(c, o.fitness, True, '', 'in-process', o.wall_time_s, o.env_steps))
         return out
 
