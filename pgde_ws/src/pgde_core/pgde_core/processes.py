@@ -107,6 +107,20 @@ class NodeProcess:
         return self.log_path.read_text(errors='replace') if self.log_path and self.log_path.exists() else ''
 
 
+def node_argv(package: str, executable: str, node_name: str, params: Optional[dict] = None,
+              namespace: Optional[str] = None) -> list:
+    """The command line of an installed ROS executable, resolved as ``ros2 run`` does
+    (``<prefix>/lib/<package>/<executable>`` from the ament index), renamed and parametrised."""
+    from ament_index_python.packages import get_package_prefix
+    argv = [str(Path(get_package_prefix(package)) / 'lib' / package / executable), '--ros-args',
+            '-r', f'__node:={node_name}']
+    if namespace:
+        argv += ['-r', f'__ns:={namespace}']
+    for key, value in (params or {}).items():
+        argv += ['-p', f'{key}:={value}']
+    return argv
+
+
 def fastdds_tool() -> Optional[str]:
     here = Path(sys.executable).parent / 'fastdds'
     return str(here) if here.exists() else shutil.which('fastdds')

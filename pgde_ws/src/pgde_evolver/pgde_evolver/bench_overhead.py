@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from pgde_core import sample_random_body
-from pgde_core.processes import NodeProcess, clean_shm, ros_env
+from pgde_core.processes import NodeProcess, clean_shm, node_argv, ros_env
 
 from .config import EvolutionConfig
 from .loop import Candidate, EvalResult, run_evolution
@@ -57,14 +57,8 @@ def in_process(config: EvolutionConfig, mode: str):
 
 
 def _children(specs, out_dir: Path):
-    from ament_index_python.packages import get_package_prefix
-    procs = []
-    for package, exe, name, params in specs:
-        argv = [str(Path(get_package_prefix(package)) / 'lib' / package / exe), '--ros-args', '-r', f'__node:={name}']
-        for k, v in params.items():
-            argv += ['-p', f'{k}:={v}']
-        procs.append(NodeProcess(argv, log_path=out_dir / f'{name}.log', name=name).start())
-    return procs
+    return [NodeProcess(node_argv(package, exe, name, params), log_path=out_dir / f'{name}.log', name=name).start()
+            for package, exe, name, params in specs]
 
 
 def _with_node(fn, **node_kwargs):

@@ -22,7 +22,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import ParameterDescriptor
 
-from pgde_core.processes import NodeProcess, clean_shm
+from pgde_core.processes import NodeProcess, clean_shm, node_argv
 from pgde_interfaces.msg import Evaluation, Generation, MorphologyBatch
 
 from . import messages
@@ -107,11 +107,7 @@ class EvolverNode(Node):
 
     # -- local nodes ---------------------------------------------------------------------------
     def _start_child(self, package: str, executable: str, node_name: str, params: dict, log_dir: Path):
-        from ament_index_python.packages import get_package_prefix
-        exe = Path(get_package_prefix(package)) / 'lib' / package / executable
-        argv = [str(exe), '--ros-args', '-r', f'__node:={node_name}', '-r', f'__ns:={self.get_namespace()}']
-        for key, value in params.items():
-            argv += ['-p', f'{key}:={value}']
+        argv = node_argv(package, executable, node_name, params, namespace=self.get_namespace())
         child = NodeProcess(argv, log_path=log_dir / f'{node_name}.log', name=node_name).start()
         self.children.append(child)
         self.get_logger().info(f'started local {package}/{executable} as {node_name} (pid {child.pid})')
