@@ -23,6 +23,8 @@ class MethodSettings:
     mutation:      offspring are made by mutating selected parents (N_m of them).
     diffusion:     offspring are asked from the generator (N_d of them).
     random_only:   every offspring is a random valid body (random search).
+    cppn_neat:     every offspring is a CPPN genome of NEAT's own population drawn as a body
+                   (EvoGym's CPPN-NEAT, pgde_evolver/cppn_neat.py); no mutation, no generator.
     adaptive:      p_m follows eq. 11; otherwise p_m stays at ``fixed_p_m`` (None: config.p_m0).
     label_mode:    preference labels the generator trains on ("soft" eq. 1, "binary" CDMEO).
     use_confidence: confidence-scaled guidance (eq. 8); false gives lambda_t = lambda.
@@ -31,6 +33,7 @@ class MethodSettings:
     mutation: bool = True
     diffusion: bool = True
     random_only: bool = False
+    cppn_neat: bool = False
     adaptive: bool = True
     fixed_p_m: float | None = None
     label_mode: str = 'soft'
@@ -46,6 +49,9 @@ METHODS: Dict[str, MethodSettings] = {
                          diffusion=False, adaptive=False, fixed_p_m=1.0),
     'random': MethodSettings('Random search: every offspring a random valid body (EvoGym sampler)',
                              mutation=False, diffusion=False, random_only=True, adaptive=False, fixed_p_m=0.0),
+    'cppn-neat': MethodSettings('CPPN-NEAT: NEAT (neat-python) evolves CPPN genomes drawn as bodies (EvoGym '
+                                'examples/cppn_neat configuration, NEAT population = offspring_per_generation)',
+                                mutation=False, diffusion=False, cppn_neat=True, adaptive=False, fixed_p_m=0.0),
     'pgde-no-conf': MethodSettings('PGDE without confidence scaling (lambda_t = lambda)', use_confidence=False),
     'pgde-fixed-ratio': MethodSettings('PGDE without the adaptive ratio (p_m fixed at p_m0)', adaptive=False),
     'pgde-binary': MethodSettings('PGDE without soft preferences (binary labels)', label_mode='binary'),

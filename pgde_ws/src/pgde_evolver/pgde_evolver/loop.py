@@ -12,7 +12,10 @@ One generation g >= 1:
                min(p_max, p_m + eta) otherwise; unchanged while g < k     (eq. 11)
 
 Generation 0 is the evaluated initial population (random valid bodies, the same for
-every method with the same seed).  Evaluator and generator are injected callables, so
+every method with the same seed).  Methods without the ratio make their offspring otherwise:
+random search draws random valid bodies, CPPN-NEAT takes them from NEAT's own population of
+CPPN genomes (cppn_neat.py; NEAT advances one generation per loop generation, fed with the
+loop's recorded fitness).  Evaluator and generator are injected callables, so
 the loop runs in-process and over ROS alike; observers receive every event (the MCAP
 recorder and the ROS publisher are observers).  No rclpy here.
 """
@@ -38,11 +41,14 @@ from . import __version__
 from .config import PARENT_ATTEMPTS, RANDOM_BODY_ATTEMPTS, EvolutionConfig
 
 # Independent random streams of one generation: np.random.default_rng([seed, generation, STREAM]).
-STREAM_INIT, STREAM_MUTATION, STREAM_GENERATOR, STREAM_FALLBACK, STREAM_RANDOM = range(5)
+# STREAM_CPPN seeds NEAT's (Python) random per generation; STREAM_CPPN_FALLBACK draws random bodies
+# for cppn slots NEAT leaves empty.
+(STREAM_INIT, STREAM_MUTATION, STREAM_GENERATOR, STREAM_FALLBACK, STREAM_RANDOM, STREAM_CPPN,
+ STREAM_CPPN_FALLBACK) = range(7)
 # Evaluation seeds: SeedSequence([seed, STREAM_EVAL_SEED, candidate index]); kept below 2^31 so
 # every consumer (numpy legacy seeding, gymnasium, torch, int32 fields) accepts it.
 STREAM_EVAL_SEED = 100
-ORIGINS = ('init', 'mutation', 'diffusion', 'random')
+ORIGINS = ('init', 'mutation', 'diffusion', 'random', 'cppn')
 
 
 @dataclass(eq=False)
@@ -320,6 +326,26 @@ def _diffusion(out: _Offspring, n_d: int, generate, state: RunState, config: Evo
     return given, False
 
 
+def _cppn(out: _Offspring, n: int, neat, state: RunState, config: EvolutionConfig) -> None:
+    """n CPPN-NEAT offspring: the first n of NEAT's valid new bodies for this generation.
+
+    ``neat`` is the run's CppnNeat (it replays itself from ``state.summaries`` on resume).  A slot
+    NEAT cannot fill (its fresh-genome cap was hit) gets a random valid new body (noted).
+    """
+    offers = neat.offspring(out.generation, state.summaries)
+    out.notes.extend(neat.notes)
+    for offer in offers[:n]:
+        if offer.id in out.seen:  # cannot happen (NEAT checks against the same seen set); kept as a guard
+            raise RuntimeError(f'cppn-neat offered body {offer.id}, which was already evaluated')
+        out.add(offer.body, offer.id, 'cppn')
+    missing = n - min(n, len(offers))
+    if missing:
+        rng = _rng(config, out.generation, STREAM_CPPN_FALLBACK)
+        for _ in range(missing):
+            out.add_random(rng, config.shape)
+        out.notes.append(f'{missing} cppn slot(s) filled with random bodies (NEAT gave no valid new body)')
+
+
 # ---------------------------------------------------------------------------------------------
 # Evaluation, selection.
 
@@ -444,12 +470,12 @@ def final_report(result: RunResult, config: EvolutionConfig) -> str:
 
 
 def _generation(g: int, state: RunState, config: EvolutionConfig, evaluate_batch, generate,
-                notify, wall_offset: float, t0: float) -> GenerationSummary:
+                notify, wall_offset: float, t0: float, sources: Optional[dict] = None) -> GenerationSummary:
     s = config.settings
     fallback, notes = False, []
     n = config.population_size if g == 0 else min(config.offspring_per_generation,
                                                  config.budget - state.evaluations_used)
-    n_m, n_d = (0, 0) if g == 0 or s.random_only else allocate(n, state.p_m)
+    n_m, n_d = (0, 0) if g == 0 or s.random_only or s.cppn_neat else allocate(n, state.p_m)
     if state.pending_candidates is not None:
         # Resume: this generation's batch is in the bag; reuse it and what of it was evaluated.
         candidates, reused = state.pending_candidates, state.pending_results
@@ -466,6 +492,12 @@ def _generation(g: int, state: RunState, config: EvolutionConfig, evaluate_batch
             rng = _rng(config, g, STREAM_RANDOM)
             for _ in range(n):
                 out.add_random(rng, config.shape)
+        elif s.cppn_neat:
+            sources = {} if sources is None else sources
+            if 'neat' not in sources:
+                from .cppn_neat import CppnNeat  # neat-python is needed by this method only
+                sources['neat'] = CppnNeat(config)
+            _cppn(out, n, sources['neat'], state, config)
         else:
             out.add_mutants(n_m, _rng(config, g, STREAM_MUTATION), state.population, state.fitness, config)
             if n_d:
@@ -520,9 +552,12 @@ def run_evolution(config: EvolutionConfig, evaluate_batch: Callable, generate: O
         run_versions['resumed_after_generation'] = str(state.generation)
     notify('on_run_start', config, state.run_id, run_versions)
     t0, wall_offset, evals_at_start = time.monotonic(), state.wall_time_s, state.evaluations_used
+    # Offspring sources with a state of their own (cppn-neat's NEAT), built on first use; never
+    # part of RunState: after a resume they are rebuilt from the recorded generations.
+    sources: dict = {}
     while state.evaluations_used < config.budget:
         summary = _generation(state.generation + 1, state, config, evaluate_batch, generate, notify,
-                              wall_offset, t0)
+                              wall_offset, t0, sources)
         state.apply(summary, config)
         notify('on_generation', summary)
         if progress is not None:

@@ -51,12 +51,12 @@ def test_epsilon_is_the_threshold():
     assert next_p_m(0.5, math.nan, 5, CFG) == 0.4       # no fitness in the window: stagnation
 
 
-@pytest.mark.parametrize('method', ['cdmeo', 'pgde-fixed-ratio', 'ga', 'random'])
+@pytest.mark.parametrize('method', ['cdmeo', 'pgde-fixed-ratio', 'ga', 'random', 'cppn-neat'])
 def test_fixed_ratio_methods_never_change_p_m(method):
     cfg = EvolutionConfig(method=method)
     p = ratio_sequence([0.1 * g for g in range(10)], cfg)
     assert len(set(p)) == 1
-    assert p[0] == {'ga': 1.0, 'random': 0.0}.get(method, cfg.p_m0)
+    assert p[0] == {'ga': 1.0, 'random': 0.0, 'cppn-neat': 0.0}.get(method, cfg.p_m0)
 
 
 def test_allocation_floor_on_the_eta_grid():
