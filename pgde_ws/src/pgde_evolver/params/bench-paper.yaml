@@ -2,9 +2,10 @@
 # 100 / 150 / 200 evaluations for easy / medium / hard tasks, PPO fitness with the same
 # training budget for every method, ablations on the four tasks of Table II.
 #   ros2 run pgde_evolver bench --preset paper --out runs/bench-paper --workers 32
-# Cost: 180 comparison runs (~27,000 evaluations) + 60 ablation runs (~6,600) at ~20 s of one
-# core per PPO evaluation (50k steps) = ~190 core-hours; with 32 workers ~6 hours.
-# Not done: CPPN-NEAT (Table I's third column), see docs/dev/bench.md.
+# Cost: 225 comparison runs (~33,750 evaluations) + 60 ablation runs (~6,750) at ~20 s of one
+# core per PPO evaluation (50k steps) = ~225 core-hours; with 32 workers ~7 hours.
+# Table I's methods in the paper's order (GA, CPPN-NEAT, CDMEO, PGDE), random search first;
+# cppn-neat is EvoGym's CPPN-NEAT (neat-python, EvoGym's neat.cfg, NEAT population = 10).
 seeds: [0, 1, 2, 3, 4]
 budget:
   default: 100
@@ -25,7 +26,7 @@ workers: null                    # null: one per CPU core
 comparison:
   tasks: [BridgeWalker-v0, Pusher-v0, DownStepper-v0, BidirectionalWalker-v0, UpStepper-v0,
           ObstacleTraverser-v0, BeamSlider-v0, PlatformJumper-v0, GapJumper-v0]
-  methods: [random, ga, cdmeo, pgde]
+  methods: [random, ga, cppn-neat, cdmeo, pgde]
 ablation:
   tasks: [BridgeWalker-v0, Pusher-v0, DownStepper-v0, BidirectionalWalker-v0]
   methods: [pgde-no-conf, pgde-fixed-ratio, pgde-binary, pgde]

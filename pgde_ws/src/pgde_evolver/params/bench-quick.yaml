@@ -9,8 +9,10 @@
 #   - 3 seeds instead of 5; budget 40 evaluations instead of 100-200.
 #   - population 8 and 4 offspring per generation (8 generations, so the window-3 ratio adapts
 #     6 times) instead of 10 and 10.
-# Cost measured on the 2-core dev machine (shared): 1320 evaluations at ~1.3-2 s each, plus
-# ~3 s per generator call (21 diffusion runs x 8 generations), on 2 workers: ~25-35 minutes.
+# Cost measured on the 2-core dev machine (shared): 1560 evaluations (39 runs) at ~1.3-2 s each,
+# plus ~3 s per generator call (21 diffusion runs x 8 generations), on 2 workers: ~30-40 minutes
+# (cppn-neat's NEAT step is ~10 ms per generation).
+# Table I's order is the paper's (GA, CPPN-NEAT, CDMEO, PGDE) with random search first.
 seeds: [0, 1, 2]
 budget: {default: 40}
 evaluator: {mode: open_loop, steps: 6000}
@@ -20,7 +22,7 @@ evolution:                     # EvolutionConfig fields shared by every run (pgd
 workers: 2
 comparison:                    # Table I
   tasks: [Walker-v0, Pusher-v0]
-  methods: [random, ga, cdmeo, pgde]
+  methods: [random, ga, cppn-neat, cdmeo, pgde]
 ablation:                      # Table II (pgde itself comes from the comparison runs)
   tasks: [Pusher-v0]
   methods: [pgde-no-conf, pgde-fixed-ratio, pgde-binary, pgde]

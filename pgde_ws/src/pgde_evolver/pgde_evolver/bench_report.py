@@ -29,10 +29,12 @@ import numpy as np
 from .config import METHODS
 
 # The ordering the issue asks about: each method at least as good as the next (mean best fitness).
+# CPPN-NEAT is in Table I but not in the chain (the paper ranks it neither above nor below GA/CDMEO).
 ORDER = ('pgde', 'cdmeo', 'ga', 'random')
 # Vertical offset between the seeds' p_m lines (p_m moves in steps of eta = 0.1).
 PM_PLOT_OFFSET = 0.01
-TITLES = {'random': 'Random', 'ga': 'GA', 'cdmeo': 'CDMEO', 'pgde': 'PGDE', 'pgde-no-conf': 'PGDE w/o Conf.',
+TITLES = {'random': 'Random', 'ga': 'GA', 'cppn-neat': 'CPPN-NEAT', 'cdmeo': 'CDMEO', 'pgde': 'PGDE',
+          'pgde-no-conf': 'PGDE w/o Conf.',
           'pgde-fixed-ratio': 'PGDE w/o Adaptive Ratio', 'pgde-binary': 'PGDE w/o Soft Pref.'}
 
 
@@ -47,7 +49,7 @@ class RunRecord:
     budget: int
     failed: int                 # failed evaluations
     init_best: float = math.nan  # best of the initial population (the same for every method of a seed)
-    best_origin: str = ''       # operator that made the final best body: init, mutation, diffusion, random
+    best_origin: str = ''       # operator that made the final best body: init, mutation, diffusion, random, cppn
     new_best: Dict[str, int] = field(default_factory=dict)  # offspring that raised the best-so-far, by origin
     confidence: float = math.nan  # mean over generations of the generator's mean confidence (eq. 6)
     regressor_loss: float = math.nan  # mean over generations of the regressor's loss (eq. 4)

@@ -1,4 +1,4 @@
-"""The bench tool: a tiny bench (2 methods x 1 task x 2 seeds, open-loop evaluator with a 500-step
+"""The bench tool: a tiny bench (3 methods x 1 task x 2 seeds, open-loop evaluator with a 500-step
 budget, an untrained prior) gives the tables, valid PNGs and the JSON line; a second run starts
 nothing; a truncated bag is resumed to the same result; presets expand to valid runs."""
 
@@ -21,7 +21,7 @@ budget: {default: 8}
 evaluator: {mode: open_loop, steps: 500}
 evolution: {population_size: 4, offspring_per_generation: 2}
 workers: 2
-comparison: {tasks: [Walker-v0], methods: [ga, pgde]}
+comparison: {tasks: [Walker-v0], methods: [ga, cppn-neat, pgde]}
 """
 
 
@@ -58,21 +58,23 @@ def test_tiny_bench_writes_tables_plots_json_then_resumes_nothing(tiny, capsys):
     preset, out, weights = tiny
     code, lines = run_main(capsys, '--preset', preset, '--out', out, '--weights', weights, '--json')
     assert code == 0
-    assert '4 to run' in lines[0]
-    assert sum('/4 done | ETA' in l for l in lines) == 4  # one line per finished run
+    assert '6 to run' in lines[0]
+    assert sum('/6 done | ETA' in l for l in lines) == 6  # one line per finished run
 
     summary = json.loads(lines[-1])
-    assert set(summary) == {'Walker-v0'} and set(summary['Walker-v0']) == {'ga', 'pgde'}
+    assert set(summary) == {'Walker-v0'} and set(summary['Walker-v0']) == {'ga', 'cppn-neat', 'pgde'}
     for method, values in summary['Walker-v0'].items():
         assert len(values) == 2
         for seed, value in enumerate(values):
             contents = read_run(out / 'Walker-v0' / method / f'seed{seed}.mcap')
             assert contents.summaries[-1].evaluations_used == 8
             assert value == pytest.approx(contents.summaries[-1].best_fitness)
+            if method == 'cppn-neat':  # NEAT's bodies, through the same loop and recorder
+                assert {r.candidate.origin for g in contents.summaries[1:] for r in g.offspring} == {'cppn'}
     assert json.loads((out / 'report' / 'summary.json').read_text()) == summary
 
     tables = (out / 'report' / 'tables.md').read_text()
-    assert '## Table I' in tables and '| Task | GA | PGDE |' in tables
+    assert '## Table I' in tables and '| Task | GA | CPPN-NEAT | PGDE |' in tables
     row = next(l for l in tables.splitlines() if l.startswith('| Walker-v0 |'))
     assert row.count('**') == 2  # exactly one best cell in bold
     mean = np.mean(summary['Walker-v0']['ga'])
@@ -88,7 +90,7 @@ def test_tiny_bench_writes_tables_plots_json_then_resumes_nothing(tiny, capsys):
     bags = {p: p.stat().st_mtime_ns for p in out.rglob('*.mcap')}
     code, lines = run_main(capsys, '--preset', preset, '--out', out, '--weights', weights, '--json')
     assert code == 0
-    assert '4 finished already, 0 to run' in lines[0]
+    assert '6 finished already, 0 to run' in lines[0]
     assert {p: p.stat().st_mtime_ns for p in out.rglob('*.mcap')} == bags  # nothing was run again
     assert json.loads(lines[-1]) == summary
 
@@ -142,8 +144,8 @@ def test_bag_with_other_parameters_is_reported_not_overwritten(tiny, capsys, tmp
 def test_run_specs_dedupe_sweeps_and_filters():
     preset = bench.load_preset('quick')
     specs = bench.run_specs(preset)
-    # 2 tasks x 4 methods + 3 ablations on one task (its pgde shared with the comparison), 3 seeds
-    assert len(specs) == (2 * 4 + 3) * 3
+    # 2 tasks x 5 methods + 3 ablations on one task (its pgde shared with the comparison), 3 seeds
+    assert len(specs) == (2 * 5 + 3) * 3
     assert len({(s.task, s.label, s.seed) for s in specs}) == len(specs)
     assert [s.seed for s in specs] == sorted(s.seed for s in specs)  # seed-major
     sweep = [s for s in bench.run_specs(preset, sweep_pm=[0.3, 0.5, 0.7]) if 'sweep_pm' in s.groups]
@@ -159,7 +161,7 @@ def test_run_specs_dedupe_sweeps_and_filters():
     assert [(s.task, s.label, s.seed) for s in only] == [('Walker-v0', 'ga', 7)]
 
 
-@pytest.mark.parametrize('name, runs', [('quick', 33), ('paper', (9 * 4 + 4 * 3) * 5)])
+@pytest.mark.parametrize('name, runs', [('quick', 39), ('paper', (9 * 5 + 4 * 3) * 5)])
 def test_presets_give_valid_configs(name, runs, tmp_path):
     preset = bench.load_preset(name)
     specs = bench.run_specs(preset)
@@ -175,7 +177,7 @@ def test_presets_give_valid_configs(name, runs, tmp_path):
 
 def test_bad_preset_is_named(tmp_path, capsys):
     bad = tmp_path / 'bad.yaml'
-    bad.write_text(TINY.replace('methods: [ga, pgde]', 'methods: [ga, nope]'))
+    bad.write_text(TINY.replace('methods: [ga, cppn-neat, pgde]', 'methods: [ga, nope]'))
     assert bench.main(['--preset', str(bad), '--out', str(tmp_path)]) == 2
     assert "method 'nope' unknown" in capsys.readouterr().err
     assert bench.main(['--preset', str(tmp_path / 'missing.yaml')]) == 2
