@@ -1,15 +1,17 @@
 """What the ROS path costs, and what a second evaluator buys.
 
-    python -m pgde_evolver.bench_overhead [--json] [--budget 24] [--ppo-bodies 6] [--ppo-steps 20000]
+    python -m pgde_evolver.bench_overhead [--json] [--budget 24] [--repeats 2] [--ppo-bodies 12] [--ppo-steps 20000]
 
 1. Overhead: one seeded PGDE run with the cheap evaluator, in-process (the loop calling
    evaluate_body and the generator directly) and over ROS (the evolver node with one evaluator
    node and one generator node as child processes: goals, feedback, service calls, publishing and
-   recording).  Prints both wall times (loop time, from the recorded generation summaries, so
-   process start-up and discovery are excluded), the added milliseconds per evaluation, and
-   whether both ways ended with the same population.
+   recording), ``--repeats`` times each way, alternating.  Loop time comes from the recorded
+   generation summaries, so process start-up and discovery are excluded.  Prints, for the fastest
+   run of each way, where the time went (evaluator compute as the evaluator timed it, generator
+   calls, the rest: dispatch, results, publishing, recording), the added milliseconds per
+   evaluation, and whether every run ended with the same population.
 2. Scaling: the same batch of PPO evaluations through the evaluator pool with one and with two
-   evaluator nodes; prints evaluations per minute and the ratio.
+   evaluator nodes (best of ``--repeats``); prints evaluations per minute and the ratio.
 
 With --json the last line is one JSON object of the figures.
 """
@@ -23,6 +25,7 @@ import random
 import tempfile
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +42,28 @@ def _cheap_config(budget: int, seed: int) -> EvolutionConfig:
                            offspring_per_generation=4, run_id='overhead')
 
 
-def in_process(config: EvolutionConfig, mode: str):
+@dataclass
+class RunTiming:
+    """Where one run's loop time went (seconds)."""
+    loop_s: float            # the loop, from its recorded generation summaries (no start-up, no discovery)
+    compute_s: float         # evaluations as timed by the evaluator itself
+    generate_s: float        # generator calls, as the loop waited for them
+    population: list
+    fitness: list
+
+    @property
+    def rest_s(self) -> float:
+        """Dispatch, results, feedback, publishing, recording, selection."""
+        return self.loop_s - self.compute_s - self.generate_s
+
+
+def _timing(result, generate_s: float) -> RunTiming:
+    compute = sum(r.wall_time_s for s in result.summaries for r in s.offspring)
+    return RunTiming(result.summaries[-1].wall_time_s, compute, generate_s,
+                     [c.id for c in result.population], list(result.fitness))
+
+
+def in_process(config: EvolutionConfig, mode: str) -> RunTiming:
     import torch
     from pgde_evaluator.evaluation import evaluate_body
     from pgde_generator.generator import OffspringGenerator
@@ -52,8 +76,17 @@ def in_process(config: EvolutionConfig, mode: str):
             out.append(EvalResult(c, o.fitness, True, '', 'in-process', o.wall_time_s, o.env_steps))
         return out
 
-    result = run_evolution(config, evaluate_batch, OffspringGenerator().generate, progress=None)
-    return result.summaries[-1].wall_time_s, [c.id for c in result.population], result.fitness
+    generator, generate_s = OffspringGenerator(), []
+
+    def generate(**kwargs):
+        t0 = time.monotonic()
+        try:
+            return generator.generate(**kwargs)
+        finally:
+            generate_s.append(time.monotonic() - t0)
+
+    result = run_evolution(config, evaluate_batch, generate, progress=None)
+    return _timing(result, sum(generate_s))
 
 
 def _children(specs, out_dir: Path):
@@ -81,7 +114,7 @@ def _with_node(fn, **node_kwargs):
         rclpy.try_shutdown()
 
 
-def over_ros(config: EvolutionConfig, mode: str, out_dir: Path):
+def over_ros(config: EvolutionConfig, mode: str, out_dir: Path) -> RunTiming:
     from rclpy.parameter import Parameter
     procs = _children([('pgde_evaluator', 'evaluator', 'bench_evaluator', {'mode': mode}),
                        ('pgde_generator', 'generator', 'generator', {})], out_dir)
@@ -89,42 +122,78 @@ def over_ros(config: EvolutionConfig, mode: str, out_dir: Path):
     params += [Parameter('output_dir', value=str(out_dir)), Parameter('spawn_local', value=False),
                Parameter('report', value=False), Parameter('discovery_wait_s', value=30.0)]
     try:
-        result = _with_node(lambda node: node.run(), parameter_overrides=params)
+        return _with_node(lambda node: _timing(node.run(), sum(node.generator_client.call_s)),
+                          parameter_overrides=params)
     finally:
         for p in procs:
             p.stop()
-    return result.summaries[-1].wall_time_s, [c.id for c in result.population], result.fitness
 
 
-def scaling(n_bodies: int, steps: int, out_dir: Path, seed: int = 0):
-    """Evaluations per minute of one vs two PPO evaluator nodes on the same batch."""
+def overhead(budget: int, seed: int, mode: str, repeats: int, out_dir: Path) -> dict:
+    """Both ways ``repeats`` times, alternating; the fastest run of each way is compared (as timeit
+    does: the others carry noise from the rest of the machine, not cost of the path)."""
+    runs = {'in-process': [], 'ROS': []}
+    for r in range(repeats):
+        runs['in-process'].append(in_process(_cheap_config(budget, seed), mode))
+        ros_dir = out_dir / f'ros{r}'
+        ros_dir.mkdir(parents=True, exist_ok=True)
+        runs['ROS'].append(over_ros(_cheap_config(budget, seed), mode, ros_dir))
+        print(f'  round {r + 1}/{repeats}: in-process {runs["in-process"][-1].loop_s:.2f} s, '
+              f'over ROS {runs["ROS"][-1].loop_s:.2f} s')
+    t_in, t_ros = (min(v, key=lambda t: t.loop_s) for v in runs.values())
+    print(f'  {"fastest of each (s)":24s} {"in-process":>10s} {"over ROS":>10s} {"added ms/eval":>14s}')
+    for label, attr in (('evaluator compute', 'compute_s'), ('generator calls', 'generate_s'),
+                        ('dispatch, recording, rest', 'rest_s'), ('loop total', 'loop_s')):
+        a, b = getattr(t_in, attr), getattr(t_ros, attr)
+        print(f'  {label:24s} {a:10.2f} {b:10.2f} {1000.0 * (b - a) / budget:+14.1f}')
+    same = all(t.population == t_in.population and np.allclose(t.fitness, t_in.fitness)
+               for t in runs['in-process'] + runs['ROS'])
+    added_ms = 1000.0 * (t_ros.loop_s - t_in.loop_s) / budget
+    print(f'  ROS adds {added_ms:.1f} ms per evaluation (target <= 50); same final population in every run: {same}')
+    return dict(inprocess_s=round(t_in.loop_s, 3), ros_s=round(t_ros.loop_s, 3),
+                added_ms_per_eval=round(added_ms, 2), same_population=bool(same),
+                added_ms_compute=round(1000.0 * (t_ros.compute_s - t_in.compute_s) / budget, 2),
+                added_ms_generator=round(1000.0 * (t_ros.generate_s - t_in.generate_s) / budget, 2),
+                added_ms_rest=round(1000.0 * (t_ros.rest_s - t_in.rest_s) / budget, 2),
+                inprocess_runs_s=[round(t.loop_s, 3) for t in runs['in-process']],
+                ros_runs_s=[round(t.loop_s, 3) for t in runs['ROS']])
+
+
+def _pool_batch_s(n_evaluators: int, bodies, steps: int, out_dir: Path) -> float:
+    """Wall time of one batch of PPO evaluations through the pool with n evaluator nodes."""
+    from rclpy.parameter import Parameter
     from .ros_clients import EvaluatorPool
+    procs = _children([('pgde_evaluator', 'evaluator', f'scale{n_evaluators}_{i}', {'mode': 'ppo'})
+                       for i in range(n_evaluators)], out_dir)
+
+    def timed(node):
+        pool = EvaluatorPool(node, 'pgde/Walker-v0', steps)
+        deadline = time.monotonic() + 120
+        while len(pool.discover()) < n_evaluators and time.monotonic() < deadline:
+            time.sleep(0.2)
+        cands = [Candidate(b, f'{n_evaluators}-{i}', 'random', (), 0, i) for i, b in enumerate(bodies)]
+        t0 = time.monotonic()
+        results = pool.evaluate_batch(cands)
+        assert all(r.ok for r in results), [r.error for r in results if not r.ok]
+        return time.monotonic() - t0
+    try:
+        return _with_node(timed, parameter_overrides=[Parameter('output_dir', value=str(out_dir))])
+    finally:
+        for p in procs:
+            p.stop()
+
+
+def scaling(n_bodies: int, steps: int, repeats: int, out_dir: Path, seed: int = 0):
+    """Evaluations per minute of one vs two PPO evaluator nodes on the same batch (best of ``repeats``)."""
     rng = np.random.default_rng(seed)
     bodies = [sample_random_body(rng) for _ in range(n_bodies)]
-    rates = {}
-    for n in (1, 2):
-        procs = _children([('pgde_evaluator', 'evaluator', f'scale{n}_{i}', {'mode': 'ppo'}) for i in range(n)],
-                          out_dir)
-        try:
-            def timed(node):
-                pool = EvaluatorPool(node, 'pgde/Walker-v0', steps)
-                deadline = time.monotonic() + 120
-                while len(pool.discover()) < n and time.monotonic() < deadline:
-                    time.sleep(0.2)
-                cands = [Candidate(b, f'{n}-{i}', 'random', (), 0, i) for i, b in enumerate(bodies)]
-                t0 = time.monotonic()
-                results = pool.evaluate_batch(cands)
-                assert all(r.ok for r in results), [r.error for r in results if not r.ok]
-                return time.monotonic() - t0
-            from rclpy.parameter import Parameter
-            wall = _with_node(timed, parameter_overrides=[Parameter('output_dir', value=str(out_dir))])
-        finally:
-            for p in procs:
-                p.stop()
-        rates[n] = 60.0 * n_bodies / wall
-        print(f'  {n} evaluator(s): {n_bodies} PPO evaluations of {steps} steps in {wall:.1f} s '
-              f'= {rates[n]:.2f} evaluations/min')
-    return rates
+    walls = {1: [], 2: []}
+    for r in range(repeats):
+        for n in walls:
+            walls[n].append(_pool_batch_s(n, bodies, steps, out_dir))
+            print(f'  round {r + 1}/{repeats}, {n} evaluator(s): {n_bodies} PPO evaluations of {steps} steps '
+                  f'in {walls[n][-1]:.1f} s = {60.0 * n_bodies / walls[n][-1]:.2f} evaluations/min')
+    return {n: 60.0 * n_bodies / min(w) for n, w in walls.items()}
 
 
 def main(argv=None):
@@ -133,7 +202,8 @@ def main(argv=None):
     parser.add_argument('--budget', type=int, default=24, help='evaluations of the overhead run')
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--mode', default='open_loop', help='evaluator mode of the overhead run')
-    parser.add_argument('--ppo-bodies', type=int, default=6, help='PPO evaluations of the scaling test (0 = skip)')
+    parser.add_argument('--repeats', type=int, default=2, help='rounds of the overhead run, each way')
+    parser.add_argument('--ppo-bodies', type=int, default=12, help='PPO evaluations of the scaling test (0 = skip)')
     parser.add_argument('--ppo-steps', type=int, default=20000, help='PPO steps per evaluation in the scaling test')
     args = parser.parse_args(argv)
     os.environ.update({k: v for k, v in ros_env().items() if k.startswith('ROS_')})
@@ -141,20 +211,12 @@ def main(argv=None):
     out_dir = Path(tempfile.mkdtemp(prefix='pgde-overhead-'))
     figures = {}
     try:
-        cfg = _cheap_config(args.budget, args.seed)
-        print(f'overhead: seeded PGDE run, {args.budget} evaluations, evaluator mode {args.mode}')
-        t_in, pop_in, fit_in = in_process(cfg, args.mode)
-        print(f'  in-process loop: {t_in:.2f} s')
-        t_ros, pop_ros, fit_ros = over_ros(_cheap_config(args.budget, args.seed), args.mode, out_dir)
-        print(f'  over ROS:        {t_ros:.2f} s')
-        added_ms = 1000.0 * (t_ros - t_in) / args.budget
-        same = pop_in == pop_ros and np.allclose(fit_in, fit_ros)
-        print(f'  ROS adds {added_ms:.1f} ms per evaluation (target <= 50); same final population: {same}')
-        figures.update(inprocess_s=round(t_in, 3), ros_s=round(t_ros, 3), added_ms_per_eval=round(added_ms, 2),
-                       same_population=bool(same))
+        print(f'overhead: seeded PGDE run, {args.budget} evaluations, evaluator mode {args.mode}, '
+              f'{args.repeats} round(s)')
+        figures.update(overhead(args.budget, args.seed, args.mode, args.repeats, out_dir))
         if args.ppo_bodies:
             print(f'scaling: {args.ppo_bodies} PPO evaluations, one vs two evaluators')
-            rates = scaling(args.ppo_bodies, args.ppo_steps, out_dir, args.seed)
+            rates = scaling(args.ppo_bodies, args.ppo_steps, args.repeats, out_dir, args.seed)
             figures.update(evals_per_min_1=round(rates[1], 3), evals_per_min_2=round(rates[2], 3),
                            speedup_2_vs_1=round(rates[2] / rates[1], 3))
             print(f'  two evaluators: {rates[2] / rates[1]:.2f}x the evaluations per minute of one (target >= 1.7)')

@@ -14,7 +14,7 @@ import os
 import sys
 import threading
 from pathlib import Path
-from typing import List
+from typing import List, Optional
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
@@ -65,6 +65,8 @@ class EvolverNode(Node):
         self.pub_evaluations = self.create_publisher(Evaluation, 'evaluations', 100)
         self.pub_generation = self.create_publisher(Generation, 'generation', latched)
         self.children: List[NodeProcess] = []
+        self.pool: Optional[EvaluatorPool] = None              # set by run()
+        self.generator_client: Optional[GeneratorClient] = None
 
     # -- parameters: declared in one place, checked before anything starts -------------------
     def _declare_parameters(self):
@@ -142,6 +144,7 @@ class EvolverNode(Node):
                              goal_timeout_s=opts['goal_timeout_s'], max_attempts=opts['max_goal_attempts'],
                              log=self.get_logger().warning)
         generator = GeneratorClient(self, timeout_s=opts['generator_timeout_s']) if cfg.settings.diffusion else None
+        self.pool, self.generator_client = pool, generator  # kept for their statistics
         found = pool.wait_for_evaluators(opts['discovery_wait_s'])
         if not found and opts['spawn_local']:
             n = opts['local_evaluators'] or os.cpu_count() or 1
@@ -173,6 +176,8 @@ class EvolverNode(Node):
         for name, ev in sorted(pool.evaluators.items()):
             self.get_logger().info(f'{name}: {ev.stats["done"]} done, {ev.stats["lost"]} lost, '
                                    f'{ev.stats["rejected"]} rejected')
+        if generator is not None and generator.call_s:
+            self.get_logger().info(f'generator: {len(generator.call_s)} calls, {sum(generator.call_s):.1f} s')
         if pool.resent_goals:
             self.get_logger().info(f'{pool.resent_goals} goals were re-sent after an evaluator was lost')
         print(f'bag: {bag_path}')

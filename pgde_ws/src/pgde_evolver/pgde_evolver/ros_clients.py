@@ -213,12 +213,20 @@ class GeneratorClient:
     def __init__(self, node: Node, service: str = 'generate_offspring', timeout_s: float = 60.0):
         self.client = node.create_client(GenerateOffspring, service)
         self.timeout_s = timeout_s
+        self.call_s: List[float] = []  # wall time of every call, answered or not (bench_overhead)
 
     def ready(self, timeout_s: float = 0.0) -> bool:
         return self.client.wait_for_service(timeout_sec=timeout_s)
 
-    def generate(self, run_id, generation, history, seen, count, seed, label_mode, binary_top_fraction,
-                 use_confidence, use_guidance, shape):
+    def generate(self, *args, **kwargs):
+        t0 = time.monotonic()
+        try:
+            return self._generate(*args, **kwargs)
+        finally:
+            self.call_s.append(time.monotonic() - t0)
+
+    def _generate(self, run_id, generation, history, seen, count, seed, label_mode, binary_top_fraction,
+                  use_confidence, use_guidance, shape):
         if not self.client.service_is_ready() and not self.client.wait_for_service(timeout_sec=min(5.0, self.timeout_s)):
             raise GeneratorError('no generate_offspring service on the graph')
         *earlier, (latest_bodies, latest_fitness) = history
