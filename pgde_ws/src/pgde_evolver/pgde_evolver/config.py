@@ -199,7 +199,8 @@ PARAMETERS: Dict[str, str] = {
                        'most evaluations for offspring).',
     'offspring_per_generation': 'N: offspring evaluated per generation (eq. 12). 10 gives 9/14/19 generations '
                                 'for budgets 100/150/200, enough for a window of 3, and floor(N p_m) moves '
-                                'by one body per eta = 0.1 step. Also the regressor batch size K.',
+                                'by one body per eta = 0.1 step. Also the regressor batch size K, and '
+                                'cppn-neat\'s NEAT population size.',
     'body_height': 'Rows of the body grid (paper: 5).',
     'body_width': 'Columns of the body grid (paper: 5).',
     'window': 'k: Delta(g) = b(g) - b(g-k) (eq. 10); the ratio is unchanged while g < k. 3 of 9-19 '
