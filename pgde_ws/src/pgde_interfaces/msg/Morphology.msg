@@ -15,7 +15,7 @@ uint16 height
 uint16 width
 # height*width voxel types, row-major, row 0 at the top (as EvoGym's structure arrays).
 uint8[] voxels
-# How the body was made: "init", "mutation", "diffusion", "random" or "external".
+# How the body was made: "init", "mutation", "diffusion", "random", "cppn" (a CPPN-NEAT genome) or "external".
 string origin
-# Ids of the bodies it was made from (empty for "init", "diffusion", "random").
+# Ids of the bodies it was made from (empty for "init", "diffusion", "random", "cppn").
 string[] parent_ids
