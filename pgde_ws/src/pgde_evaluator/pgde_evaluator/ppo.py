@@ -6,7 +6,7 @@ policy on ``N_EVAL_EPISODES`` separate evaluation episodes, reset with seeds
 derived from the evaluation seed.  Everything runs in this process on the CPU
 with one torch thread (one evaluation per core; run more evaluators for more
 cores).  Hyper-parameters and where each comes from: ``PPO_KWARGS`` below and
-docs/dev/pgde_evaluator-ppo.md.
+docs/evaluator.md.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from .evaluation import Cancelled, make_env, rollout, seed32
 # Parallel envs stepped in-process (DummyVecEnv).  EvoGym 1.0 used 4; 16 short rollouts give the same
 # 512-step update with a quarter of sb3's per-step overhead (policy inference batched over 16 envs).
 N_ENVS = 16
-# Tuned on speed_bot/Walker at 50k steps (seeds 0, 1; docs/dev/pgde_evaluator-ppo.md has the sweep).
+# Tuned on speed_bot/Walker at 50k steps (seeds 0, 1; docs/evaluator.md has the sweep).
 PPO_KWARGS = dict(
     learning_rate=1e-3,    # ours: EvoGym's 2.5e-4 learns ~2x slower here with 512-step updates; constant
     n_steps=32,            # per env; x N_ENVS = 512 steps per update as EvoGym 1.0 (4 envs x 128)
@@ -46,7 +46,7 @@ PPO_KWARGS = dict(
 N_EVAL_EPISODES = 2
 # Seeds of the evaluation episodes: seed + EVAL_SEED_OFFSET + i, apart from the training envs' seed + i.
 EVAL_SEED_OFFSET = 1_000_003
-# Fitness uses the policy's mean action (see docs/dev/pgde_evaluator-ppo.md for why).
+# Fitness uses the policy's mean action (see docs/evaluator.md for why).
 DETERMINISTIC_EVAL = True
 
 

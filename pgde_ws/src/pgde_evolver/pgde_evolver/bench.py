@@ -392,7 +392,7 @@ def _csv(kind):
 def _parser():
     p = argparse.ArgumentParser(prog='bench', description=__doc__.split('\n\n')[0],
                                 epilog='In-process only: for ROS-evaluator parallelism run the evolver node per run '
-                                       '(see docs/dev/bench.md).')
+                                       '(see docs/bench.md).')
     p.add_argument('--preset', default='quick', help='quick, paper, or a path to a preset YAML (default quick)')
     p.add_argument('--out', default='bench-runs', help='bags go to OUT/<task>/<method>/seed<k>.mcap')
     p.add_argument('--workers', type=int, default=None, help='processes (default: the preset\'s, else one per core)')

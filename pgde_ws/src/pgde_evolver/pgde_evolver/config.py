@@ -187,7 +187,7 @@ class EvolutionConfig:
 
 
 # Description of every parameter, with the reason for its default (the node declares ROS
-# parameters from this table; docs/dev/pgde_evolver.md repeats it).
+# parameters from this table; docs/evolver.md repeats it).
 PARAMETERS: Dict[str, str] = {
     'method': 'Method: ' + ', '.join(METHODS) + ' (see METHODS).',
     'task': 'Task id passed to the evaluators, e.g. "pgde/Walker-v0".',

@@ -1,1 +1,1 @@
-"""PGDE offspring generator (see docs/dev/pgde_generator.md)."""
+"""PGDE offspring generator (see docs/generator.md)."""
