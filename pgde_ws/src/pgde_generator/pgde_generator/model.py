@@ -82,6 +82,72 @@ class NoisePredictor(nn.Module):
         return self.out(self.trunk(x, t))
 
 
+class TransformerBlock(nn.Module):
+    """Pre-norm self-attention + MLP over the grid tokens, modulated by the step (adaLN).
+
+    The step embedding sets a per-channel scale and shift of each layer norm and a
+    gate of each residual branch; the gates start at zero, so a fresh block is the
+    identity (DiT's adaLN-Zero, Peebles & Xie 2023).
+    """
+
+    def __init__(self, dim: int, heads: int, mlp_ratio: int):
+        super().__init__()
+        self.heads = heads
+        self.scale = (dim // heads) ** -0.5
+        self.norm1 = nn.LayerNorm(dim, elementwise_affine=False)
+        self.qkv = nn.Linear(dim, 3 * dim)
+        self.proj = nn.Linear(dim, dim)
+        self.norm2 = nn.LayerNorm(dim, elementwise_affine=False)
+        self.mlp = nn.Sequential(nn.Linear(dim, mlp_ratio * dim), nn.SiLU(), nn.Linear(mlp_ratio * dim, dim))
+        self.mod = nn.Linear(dim, 6 * dim)
+        nn.init.zeros_(self.mod.weight)
+        nn.init.zeros_(self.mod.bias)
+
+    def forward(self, h: torch.Tensor, emb: torch.Tensor) -> torch.Tensor:
+        n, tokens, dim = h.shape
+        shift1, scale1, gate1, shift2, scale2, gate2 = self.mod(F.silu(emb))[:, None].chunk(6, dim=2)
+        z = self.norm1(h) * (1 + scale1) + shift1
+        q, k, v = self.qkv(z).view(n, tokens, 3, self.heads, dim // self.heads).permute(2, 0, 3, 1, 4)
+        attn = torch.softmax(q @ k.transpose(-2, -1) * self.scale, dim=-1)
+        a = (attn @ v).transpose(1, 2).reshape(n, tokens, dim)
+        h = h + gate1 * self.proj(a)
+        z = self.norm2(h) * (1 + scale2) + shift2
+        return h + gate2 * self.mlp(z)
+
+
+class TransformerNoisePredictor(nn.Module):
+    """eps_theta(x_t, t) as a transformer over the H*W grid tokens.
+
+    A 3x3 conv stem gives each token its neighbourhood, a learned position
+    embedding says where it is, then ``blocks`` step-modulated self-attention
+    blocks let every voxel attend to every other (content-dependent global mixing:
+    whether a voxel joins the main piece depends on the whole grid).
+    """
+
+    def __init__(self, shape: tuple = (5, 5), channels: int = 64, blocks: int = 3, heads: int = 4,
+                 mlp_ratio: int = 2):
+        super().__init__()
+        self.channels = channels
+        self.stem = nn.Conv2d(1, channels, 3, padding=1)
+        self.pos = nn.Parameter(0.02 * torch.randn(1, shape[0] * shape[1], channels))
+        self.embed = nn.Sequential(nn.Linear(channels, channels), nn.SiLU(), nn.Linear(channels, channels))
+        self.blocks = nn.ModuleList(TransformerBlock(channels, heads, mlp_ratio) for _ in range(blocks))
+        self.norm = nn.LayerNorm(channels, elementwise_affine=False)
+        self.mod = nn.Linear(channels, 2 * channels)
+        self.out = nn.Linear(channels, 1)
+        nn.init.zeros_(self.mod.weight)
+        nn.init.zeros_(self.mod.bias)
+
+    def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        emb = self.embed(step_embedding(t, self.channels))
+        h = self.stem(x).flatten(2).transpose(1, 2) + self.pos
+        for block in self.blocks:
+            h = block(h, emb)
+        shift, scale = self.mod(F.silu(emb))[:, None].chunk(2, dim=2)
+        h = self.norm(h) * (1 + scale) + shift
+        return self.out(h).transpose(1, 2).view_as(x)
+
+
 class PreferenceRegressor(nn.Module):
     """s_phi(x_t, t) -> [0, 1] (eq. 2).
 
