@@ -62,7 +62,7 @@ class GuidanceConfig:
 
     lam: float = 30.0
     rho: float = 0.2
-    t_thresh: int = 60
+    t_thresh: int = 30
     eps: float = 1e-3
     regressor_steps: int = 100
     regressor_lr: float = 2e-3

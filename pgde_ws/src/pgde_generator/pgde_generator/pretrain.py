@@ -23,7 +23,7 @@ import torch
 from pgde_core import DEFAULT_SHAPE, sample_random_body
 
 from .diffusion import encode, prior_loss
-from .prior import NETS, RECIPE_NAME, WEIGHTS_NAME, PriorArch, build_prior, save_prior, shipped_weights_dir
+from .prior import RECIPE_NAME, WEIGHTS_NAME, PriorArch, build_prior, save_prior, shipped_weights_dir
 
 WARMUP_STEPS = 200
 EMA_DECAY = 0.999
@@ -70,21 +70,17 @@ def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('--out', type=Path, default=shipped_weights_dir(), help='output folder (default: the shipped one)')
     p.add_argument('--seed', type=int, default=0)
-    p.add_argument('--data', type=int, default=50_000, help='number of feasible training bodies')
-    p.add_argument('--steps', type=int, default=10_000)
+    p.add_argument('--data', type=int, default=200_000, help='number of feasible training bodies')
+    p.add_argument('--steps', type=int, default=18_000)
     p.add_argument('--batch', type=int, default=256)
     p.add_argument('--lr', type=float, default=2e-3)
     p.add_argument('--T', type=int, default=PriorArch.T)
-    p.add_argument('--net', choices=NETS, default=PriorArch.net)
     p.add_argument('--channels', type=int, default=PriorArch.channels)
     p.add_argument('--blocks', type=int, default=PriorArch.blocks)
-    p.add_argument('--heads', type=int, default=PriorArch.heads)
-    p.add_argument('--mlp-ratio', type=int, default=PriorArch.mlp_ratio)
     p.add_argument('--threads', type=int, default=2)
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
-    arch = PriorArch(T=args.T, net=args.net, channels=args.channels, blocks=args.blocks, heads=args.heads,
-                     mlp_ratio=args.mlp_ratio)
+    arch = PriorArch(T=args.T, channels=args.channels, blocks=args.blocks)
     prior, train = pretrain(arch, args.data, args.steps, args.batch, args.lr, args.seed)
     args.out.mkdir(parents=True, exist_ok=True)
     save_prior(prior, args.out / WEIGHTS_NAME)

@@ -14,38 +14,24 @@ from pathlib import Path
 from typing import Optional, Union
 
 import torch
-from torch import nn
 
 from .diffusion import CosineSchedule
-from .model import NoisePredictor, TransformerNoisePredictor
+from .model import NoisePredictor
 
 PACKAGE = 'pgde_generator'
 WEIGHTS_NAME = 'prior.pt'
 RECIPE_NAME = 'prior.json'
-NETS = ('conv', 'transformer')
 
 
 @dataclass(frozen=True)
 class PriorArch:
-    """What is needed to rebuild the prior: diffusion steps T, network, grid shape.
+    """What is needed to rebuild the prior: diffusion steps T, net size, grid shape."""
 
-    net: 'conv' (model.NoisePredictor: residual conv blocks with linear position
-    mixing) or 'transformer' (model.TransformerNoisePredictor: self-attention over
-    the grid tokens; heads and mlp_ratio apply to it only).
-    """
-
-    T: int = 100
-    net: str = 'conv'
+    T: int = 50
     channels: int = 48
     blocks: int = 3
-    heads: int = 4
-    mlp_ratio: int = 2
     height: int = 5
     width: int = 5
-
-    def __post_init__(self):
-        if self.net not in NETS:
-            raise ValueError(f'unknown prior net {self.net!r}; expected one of {sorted(NETS)}')
 
     @property
     def shape(self) -> tuple:
@@ -54,7 +40,7 @@ class PriorArch:
 
 @dataclass
 class Prior:
-    eps_model: nn.Module
+    eps_model: NoisePredictor
     schedule: CosineSchedule
     arch: PriorArch
     path: Optional[Path] = None
@@ -75,14 +61,8 @@ def shipped_weights_dir() -> Path:
     return Path(__file__).resolve().parent.parent / 'weights'
 
 
-def build_eps_model(arch: PriorArch) -> nn.Module:
-    if arch.net == 'transformer':
-        return TransformerNoisePredictor(arch.shape, arch.channels, arch.blocks, arch.heads, arch.mlp_ratio)
-    return NoisePredictor(arch.shape, arch.channels, arch.blocks)
-
-
 def build_prior(arch: PriorArch) -> Prior:
-    return Prior(build_eps_model(arch), CosineSchedule(arch.T), arch)
+    return Prior(NoisePredictor(arch.shape, arch.channels, arch.blocks), CosineSchedule(arch.T), arch)
 
 
 def save_prior(prior: Prior, path: Union[str, Path]) -> None:

@@ -7,7 +7,7 @@ import torch
 
 from pgde_core import VOXEL_TYPES
 from pgde_generator.diffusion import CosineSchedule, decode, encode
-from pgde_generator.prior import (NETS, RECIPE_NAME, WEIGHTS_NAME, PriorArch, build_prior, load_prior, save_prior,
+from pgde_generator.prior import (RECIPE_NAME, WEIGHTS_NAME, PriorArch, build_prior, load_prior, save_prior,
                                   shipped_weights_dir)
 
 
@@ -34,32 +34,23 @@ def test_save_load_round_trip(tiny_prior, tmp_path):
         assert torch.equal(a, b)
 
 
-@pytest.mark.parametrize('net', NETS)
-def test_both_nets_round_trip_and_treat_samples_independently(net, tmp_path):
+def test_eps_model_treats_samples_independently_and_sees_the_whole_grid(tmp_path):
     torch.manual_seed(0)
-    prior = build_prior(PriorArch(T=10, net=net, channels=8, blocks=2, heads=2))
-    for p in prior.eps_model.parameters():  # the transformer's gates start at 0: make every path count
-        p.data.normal_(0, 0.3)
+    prior = build_prior(PriorArch(T=10, channels=8, blocks=2))
     save_prior(prior, tmp_path / 'p.pt')
     loaded = load_prior(tmp_path / 'p.pt')
-    assert loaded.arch == prior.arch and type(loaded.eps_model) is type(prior.eps_model)
     x, t = torch.randn(4, 1, 5, 5), torch.tensor([1, 4, 7, 10])
     with torch.no_grad():
         out = loaded.eps_model(x, t)
         assert out.shape == x.shape and torch.equal(out, prior.eps_model(x, t))
         # Guidance differentiates each sample's own output: no mixing across the batch.
         assert torch.allclose(out[1:2], loaded.eps_model(x[1:2], t[1:2]), atol=1e-5)
-        # ... but every position can depend on every other one (global mixing).
+        # ... but the output at one corner depends on the input at the opposite one.
         x2 = x.clone()
         x2[:, :, 0, 0] += 1.0
         assert torch.all((loaded.eps_model(x2, t) - out)[:, :, 4, 4].abs() > 0)
         # and on the diffusion step.
         assert not torch.allclose(out, loaded.eps_model(x, t.flip(0)))
-
-
-def test_unknown_net_is_refused():
-    with pytest.raises(ValueError, match='unknown prior net'):
-        PriorArch(net='unet')
 
 
 class _Payload:
