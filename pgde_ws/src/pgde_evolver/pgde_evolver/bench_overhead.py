@@ -5,7 +5,8 @@
 1. Overhead: one seeded PGDE run with the cheap evaluator, in-process (the loop calling
    evaluate_body and the generator directly) and over ROS (the evolver node with one evaluator
    node and one generator node as child processes: goals, feedback, service calls, publishing and
-   recording), ``--repeats`` times each way, alternating.  Loop time comes from the recorded
+   recording), ``--repeats`` times each way, alternating, with the same (warm after round 1)
+   evaluator and generator throughout.  Loop time comes from the recorded
    generation summaries, so process start-up and discovery are excluded.  Prints, for the fastest
    run of each way, where the time went (evaluator compute as the evaluator timed it, generator
    calls, the rest: dispatch, results, publishing, recording), the added milliseconds per
@@ -37,9 +38,9 @@ from .config import EvolutionConfig
 from .loop import Candidate, EvalResult, run_evolution
 
 
-def _cheap_config(budget: int, seed: int) -> EvolutionConfig:
+def _cheap_config(budget: int, seed: int, run_id: str) -> EvolutionConfig:
     return EvolutionConfig(method='pgde', task='pgde/Walker-v0', seed=seed, budget=budget, population_size=4,
-                           offspring_per_generation=4, run_id='overhead')
+                           offspring_per_generation=4, run_id=run_id)
 
 
 @dataclass
@@ -63,11 +64,8 @@ def _timing(result, generate_s: float) -> RunTiming:
                      [c.id for c in result.population], list(result.fitness))
 
 
-def in_process(config: EvolutionConfig, mode: str) -> RunTiming:
-    import torch
+def in_process(config: EvolutionConfig, mode: str, generator) -> RunTiming:
     from pgde_evaluator.evaluation import evaluate_body
-    from pgde_generator.generator import OffspringGenerator
-    torch.set_num_threads(1)
 
     def evaluate_batch(candidates):
         out = []
@@ -76,7 +74,7 @@ def in_process(config: EvolutionConfig, mode: str) -> RunTiming:
             out.append(EvalResult(c, o.fitness, True, '', 'in-process', o.wall_time_s, o.env_steps))
         return out
 
-    generator, generate_s = OffspringGenerator(), []
+    generate_s = []
 
     def generate(**kwargs):
         t0 = time.monotonic()
@@ -114,42 +112,53 @@ def _with_node(fn, **node_kwargs):
         rclpy.try_shutdown()
 
 
-def over_ros(config: EvolutionConfig, mode: str, out_dir: Path) -> RunTiming:
+def over_ros(config: EvolutionConfig, out_dir: Path) -> RunTiming:
+    """One run of the evolver node against the evaluator and generator nodes already up."""
     from rclpy.parameter import Parameter
-    procs = _children([('pgde_evaluator', 'evaluator', 'bench_evaluator', {'mode': mode}),
-                       ('pgde_generator', 'generator', 'generator', {})], out_dir)
     params = [Parameter(k, value=v) for k, v in config.to_dict().items() if k != 'record_dir']
     params += [Parameter('output_dir', value=str(out_dir)), Parameter('spawn_local', value=False),
                Parameter('report', value=False), Parameter('discovery_wait_s', value=30.0)]
-    try:
-        return _with_node(lambda node: _timing(node.run(), sum(node.generator_client.call_s)),
-                          parameter_overrides=params)
-    finally:
-        for p in procs:
-            p.stop()
+    return _with_node(lambda node: _timing(node.run(), sum(node.generator_client.call_s)),
+                      parameter_overrides=params)
 
 
 def overhead(budget: int, seed: int, mode: str, repeats: int, out_dir: Path) -> dict:
     """Both ways ``repeats`` times, alternating; the fastest run of each way is compared (as timeit
-    does: the others carry noise from the rest of the machine, not cost of the path)."""
+    does: the others carry noise from the rest of the machine, not cost of the path).
+
+    Both ways keep their evaluator and generator for all rounds (one process, or one node each, as
+    a deployment keeps its nodes between runs), so both are cold in round 1 and warm later; each
+    round is a new run id, so no round finds the generator's regressor already trained.
+    """
+    import torch
+    from pgde_generator.generator import OffspringGenerator
+    torch.set_num_threads(1)  # as the generator node
+    generator = OffspringGenerator()
+    procs = _children([('pgde_evaluator', 'evaluator', 'bench_evaluator', {'mode': mode}),
+                       ('pgde_generator', 'generator', 'generator', {})], out_dir)
     runs = {'in-process': [], 'ROS': []}
-    for r in range(repeats):
-        runs['in-process'].append(in_process(_cheap_config(budget, seed), mode))
-        ros_dir = out_dir / f'ros{r}'
-        ros_dir.mkdir(parents=True, exist_ok=True)
-        runs['ROS'].append(over_ros(_cheap_config(budget, seed), mode, ros_dir))
-        print(f'  round {r + 1}/{repeats}: in-process {runs["in-process"][-1].loop_s:.2f} s, '
-              f'over ROS {runs["ROS"][-1].loop_s:.2f} s')
+    try:
+        for r in range(repeats):
+            runs['in-process'].append(in_process(_cheap_config(budget, seed, f'overhead-{r}'), mode, generator))
+            ros_dir = out_dir / f'ros{r}'
+            ros_dir.mkdir(parents=True, exist_ok=True)
+            runs['ROS'].append(over_ros(_cheap_config(budget, seed, f'overhead-{r}'), ros_dir))
+            print(f'  round {r + 1}/{repeats}: in-process {runs["in-process"][-1].loop_s:.2f} s, '
+                  f'over ROS {runs["ROS"][-1].loop_s:.2f} s')
+    finally:
+        for p in procs:
+            p.stop()
     t_in, t_ros = (min(v, key=lambda t: t.loop_s) for v in runs.values())
     print(f'  {"fastest of each (s)":24s} {"in-process":>10s} {"over ROS":>10s} {"added ms/eval":>14s}')
     for label, attr in (('evaluator compute', 'compute_s'), ('generator calls', 'generate_s'),
                         ('dispatch, recording, rest', 'rest_s'), ('loop total', 'loop_s')):
         a, b = getattr(t_in, attr), getattr(t_ros, attr)
         print(f'  {label:24s} {a:10.2f} {b:10.2f} {1000.0 * (b - a) / budget:+14.1f}')
-    same = all(t.population == t_in.population and np.allclose(t.fitness, t_in.fitness)
-               for t in runs['in-process'] + runs['ROS'])
+    same = all(a.population == b.population and np.allclose(a.fitness, b.fitness)
+               for a, b in zip(runs['in-process'], runs['ROS']))
     added_ms = 1000.0 * (t_ros.loop_s - t_in.loop_s) / budget
-    print(f'  ROS adds {added_ms:.1f} ms per evaluation (target <= 50); same final population in every run: {same}')
+    print(f'  ROS adds {added_ms:.1f} ms per evaluation (target <= 50); '
+          f'same final population both ways in every round: {same}')
     return dict(inprocess_s=round(t_in.loop_s, 3), ros_s=round(t_ros.loop_s, 3),
                 added_ms_per_eval=round(added_ms, 2), same_population=bool(same),
                 added_ms_compute=round(1000.0 * (t_ros.compute_s - t_in.compute_s) / budget, 2),
