@@ -9,9 +9,9 @@
 #   - 3 seeds instead of 5; budget 40 evaluations instead of 100-200.
 #   - population 8 and 4 offspring per generation (8 generations, so the window-3 ratio adapts
 #     6 times) instead of 10 and 10.
-# Cost measured on the 2-core dev machine (shared): 1560 evaluations (39 runs) at ~1.3-2 s each,
-# plus ~3 s per generator call (21 diffusion runs x 8 generations), on 2 workers: ~30-40 minutes
-# (cppn-neat's NEAT step is ~10 ms per generation).
+# Cost measured on the 2-core dev machine: the 39 runs of Tables I and II plus both sweeps (69 runs,
+# 2760 evaluations) took 22 minutes on 2 workers (docs/results/bench-quick); without the sweeps
+# about 13 minutes.  cppn-neat's NEAT step is ~10 ms per generation.
 # Table I's order is the paper's (GA, CPPN-NEAT, CDMEO, PGDE) with random search first.
 seeds: [0, 1, 2]
 budget: {default: 40}
