@@ -56,6 +56,7 @@ def processes(tmp_path):
     # process holds, so that the next test (and the soak test's check) starts clean.
     clean_shm()
 
+
 def pytest_terminal_summary(terminalreporter):
     """Print (and save) the reliability table that the fault, fuzz and soak tests filled."""
     import os

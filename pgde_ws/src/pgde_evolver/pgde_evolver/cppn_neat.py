@@ -197,7 +197,6 @@ class CppnNeat:
         self.reproduction = None
         self.offers: List[Offer] = []
         self.notes: List[str] = []
-        self.fresh_genomes = 0      # fresh genomes the last constraint pass drew
 
     # -- the loop's entry point ---------------------------------------------------------------
 
@@ -275,10 +274,8 @@ class CppnNeat:
 
         def consider(genomes):
             for key in sorted(genomes):
-                body = decode(genomes[key], cfg, self.shape)
-                try:
-                    body = check_valid(body, self.shape)
-                except InvalidBodyError:
+                body = body_of_genome(genomes[key], cfg, self.shape)
+                if body is None:
                     rejected['invalid'] += 1
                     continue
                 body_id = body_hash(body)
@@ -295,7 +292,6 @@ class CppnNeat:
             count = min(cfg.pop_size - len(kept), CPPN_FRESH_GENOMES - fresh)
             fresh += count
             consider(self.reproduction.create_new(cfg.genome_type, cfg.genome_config, count))
-        self.fresh_genomes = fresh
         if fresh:
             self.notes.append(f'CPPN bodies rejected: {rejected["invalid"]} invalid, {rejected["duplicate"]} '
                               f'duplicate; {fresh} fresh genome(s) drawn')
@@ -313,7 +309,7 @@ class CppnNeat:
 
 
 def body_of_genome(genome, neat_config, shape) -> Optional[np.ndarray]:
-    """The valid body of a genome, or None (a helper for reports and tests)."""
+    """The valid body a genome draws, or None when that body is invalid."""
     try:
         return check_valid(decode(genome, neat_config, shape), shape)
     except InvalidBodyError:
