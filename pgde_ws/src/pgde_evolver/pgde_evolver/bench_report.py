@@ -318,13 +318,15 @@ def plot_grid(task, epsilons, etas, grid, path) -> None:
 # How the bench was made.
 
 def _git_commit() -> str:
-    """HEAD of the checkout this module runs from, and which source files differ from it."""
-    src = Path(__file__).resolve().parent.parent.parent  # pgde_ws/src (or site-packages when installed)
+    """HEAD of the checkout this module runs from (when the report is written), and which of its
+    tracked source files under pgde_ws/src differ from HEAD.  The module usually runs from
+    pgde_ws/install, which git ignores, so the source tree is named from the checkout's top."""
+    here = Path(__file__).resolve().parent
     try:
-        head = subprocess.run(['git', '-C', str(src), 'rev-parse', 'HEAD'], capture_output=True, text=True,
+        head = subprocess.run(['git', '-C', str(here), 'rev-parse', 'HEAD'], capture_output=True, text=True,
                               timeout=10).stdout.strip()
-        dirty = subprocess.run(['git', '-C', str(src), 'status', '--porcelain', '--untracked-files=no', '.'],
-                               capture_output=True, text=True, timeout=10).stdout.split('\n')
+        dirty = subprocess.run(['git', '-C', str(here), 'status', '--porcelain', '--untracked-files=no',
+                                '--', ':/pgde_ws/src'], capture_output=True, text=True, timeout=10).stdout.split('\n')
     except (OSError, subprocess.SubprocessError):
         head = ''
     if not head:
