@@ -291,7 +291,7 @@ def _diffusion(out: _Offspring, n_d: int, generate, state: RunState, config: Evo
                               seen=frozenset(out.seen), count=n_d, seed=seed, label_mode=s.label_mode,
                               binary_top_fraction=config.binary_top_fraction,
                               use_confidence=s.use_confidence, use_guidance=s.use_guidance,
-                              shape=config.shape)
+                              shape=config.shape, regressor_seed=config.seed)
             bodies = list(result.bodies)
             break
         except Exception as exc:  # the generator is untrusted: any failure falls back to mutation
@@ -533,7 +533,8 @@ def run_evolution(config: EvolutionConfig, evaluate_batch: Callable, generate: O
 
     evaluate_batch(candidates[, on_result=callable]) -> list[EvalResult] in the same order.
     generate(run_id, generation, history, seen, count, seed, label_mode, binary_top_fraction,
-             use_confidence, use_guidance, shape) -> object with .bodies (and diagnostics);
+             use_confidence, use_guidance, shape, regressor_seed) -> object with .bodies (and
+             diagnostics); regressor_seed is the run's seed, the same in every call of a run;
     needed by the methods with diffusion offspring.  observers get on_run_start(config,
     run_id, versions), on_candidates(generation, candidates), on_evaluation(result),
     on_generator_report(generation, report), on_generation(summary) where they define them.

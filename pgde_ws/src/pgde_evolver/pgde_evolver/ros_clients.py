@@ -226,7 +226,7 @@ class GeneratorClient:
             self.call_s.append(time.monotonic() - t0)
 
     def _generate(self, run_id, generation, history, seen, count, seed, label_mode, binary_top_fraction,
-                  use_confidence, use_guidance, shape):
+                  use_confidence, use_guidance, shape, regressor_seed):
         if not self.client.service_is_ready() and not self.client.wait_for_service(timeout_sec=min(5.0, self.timeout_s)):
             raise GeneratorError('no generate_offspring service on the graph')
         *earlier, (latest_bodies, latest_fitness) = history
@@ -238,7 +238,8 @@ class GeneratorClient:
             history_batch_sizes=[len(bodies) for bodies, _ in earlier],
             seen=[Morphology(id=b) if isinstance(b, str) else body_to_msg(b) for b in seen], count=int(count), seed=int(seed) % 2 ** 63, height=int(shape[0]), width=int(shape[1]),
             label_mode=label_mode, binary_top_fraction=float(binary_top_fraction),
-            use_confidence=bool(use_confidence), use_guidance=bool(use_guidance))
+            use_confidence=bool(use_confidence), use_guidance=bool(use_guidance),
+            regressor_seed=int(regressor_seed) % 2 ** 63)
         future = self.client.call_async(req)
         deadline = time.monotonic() + self.timeout_s
         while not future.done():

@@ -63,10 +63,11 @@ class FakeGenerator:
         self.junk = junk  # how many invalid bodies to put first in each answer
 
     def __call__(self, run_id, generation, history, seen, count, seed, label_mode, binary_top_fraction,
-                 use_confidence, use_guidance, shape):
+                 use_confidence, use_guidance, shape, regressor_seed):
         self.calls.append(dict(run_id=run_id, generation=generation, history=history, seen=set(seen), count=count,
                                seed=seed, label_mode=label_mode, binary_top_fraction=binary_top_fraction,
-                               use_confidence=use_confidence, use_guidance=use_guidance, shape=shape))
+                               use_confidence=use_confidence, use_guidance=use_guidance, shape=shape,
+                               regressor_seed=regressor_seed))
         if self.fail:
             raise RuntimeError('generator is down')
         rng = np.random.default_rng(seed)

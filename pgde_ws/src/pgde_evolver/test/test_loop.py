@@ -113,7 +113,7 @@ def test_method_table_reaches_the_generator(fakes, method, label_mode, use_confi
     _, result, _, gen = run(fakes, method=method, budget=100, seed=4)
     assert gen.calls and all(c['label_mode'] == label_mode and c['use_confidence'] is use_confidence
                              and c['use_guidance'] is True and c['binary_top_fraction'] == 0.5
-                             for c in gen.calls)
+                             and c['regressor_seed'] == 4 for c in gen.calls)
     assert [c['count'] for c in gen.calls] == [s.n_d for s in result.summaries[1:]]
     ratios = {s.p_m for s in result.summaries}
     assert (len(ratios) > 1) is adaptive

@@ -7,8 +7,10 @@ repair invalid ones with pgde_core.repair, drop duplicates of ``seen``, of every
 body in ``history`` and of each other, until ``count`` bodies are found.
 
 The regressor state of a run is a cache.  Training on batch i of ``history``
-uses a seed derived only from (run_id, i), starting from parameters seeded by
-run_id, so the state after n batches is a function of the first n batches only;
+uses a seed derived only from (regressor_seed, i), starting from parameters
+seeded by regressor_seed (the evolver sends its run seed: run_id names a run and
+carries its start time, so seeding from it would make two runs of one seed and
+config differ), so the state after n batches is a function of the first n batches only;
 the generator keeps a snapshot after each batch (keyed by a fingerprint of the
 batch and its labelling) and replays whatever it has not trained on.  Sampling
 uses ``seed`` only.  A request's answer is therefore a pure function of the
@@ -170,24 +172,25 @@ class OffspringGenerator:
         return keys
 
     # --------------------------------------------------------------- regressor
-    def _new_regressor(self, run_id: str) -> PreferenceRegressor:
+    def _new_regressor(self, regressor_seed: int) -> PreferenceRegressor:
         with torch.random.fork_rng():  # seeded init without touching the caller's global RNG
-            torch.manual_seed(derive_seed(run_id, 'init'))
+            torch.manual_seed(derive_seed('regressor', regressor_seed, 'init'))
             reg = PreferenceRegressor(self.shape, self.config.regressor_channels, self.config.regressor_blocks)
         return reg.eval()
 
-    def regressor_for(self, run_id: str, batches, label_mode: str, top_fraction: float):
+    def regressor_for(self, run_id: str, regressor_seed: int, batches, label_mode: str, top_fraction: float):
         """The run's regressor trained on ``batches`` in order (from the cache where it can); and eq. 4."""
         cfg = self.config
         keys = [_batch_key(b, f, label_mode, top_fraction) for b, f in batches]
-        cache = self._runs.pop(run_id, None) or _RunCache()
-        self._runs[run_id] = cache
+        run_key = (run_id, regressor_seed)
+        cache = self._runs.pop(run_key, None) or _RunCache()
+        self._runs[run_key] = cache
         while len(self._runs) > self.max_runs:
             self._runs.popitem(last=False)
         known = 0
         while known < min(len(keys), len(cache.keys)) and keys[known] == cache.keys[known]:
             known += 1
-        reg = self._new_regressor(run_id)
+        reg = self._new_regressor(regressor_seed)
         if known:
             reg.load_state_dict(cache.snapshots[known - 1])
         if known == len(batches):  # all trained already (a repeated or earlier generation)
@@ -196,7 +199,7 @@ class OffspringGenerator:
         for i in range(known, len(batches)):
             bodies, fitness = batches[i]
             y = preference_targets(fitness, label_mode, top_fraction)
-            gen = torch.Generator().manual_seed(derive_seed(run_id, i))
+            gen = torch.Generator().manual_seed(derive_seed('regressor', regressor_seed, i))
             loss = train_regressor(reg, self.prior.schedule, encode(bodies), y, gen, cfg.regressor_steps,
                                    cfg.regressor_lr, cfg.regressor_min_batch, cfg.eval_draws)
             cache.keys.append(keys[i])
@@ -208,7 +211,7 @@ class OffspringGenerator:
     def generate(self, run_id: str, generation: int, history, seen: Iterable, count: int, seed: int,
                  label_mode: str = 'soft', binary_top_fraction: float = DEFAULT_BINARY_TOP_FRACTION,
                  use_confidence: bool = True, use_guidance: bool = True,
-                 shape: tuple = (5, 5)) -> GenerationResult:
+                 shape: tuple = (5, 5), regressor_seed: int = 0) -> GenerationResult:
         cfg = self.config
         if not isinstance(count, (int, np.integer)) or not 1 <= count <= MAX_COUNT:
             raise GeneratorError(f'count must be an integer in 1..{MAX_COUNT}, got {count!r}')
@@ -221,7 +224,7 @@ class OffspringGenerator:
                                  f'not {shape[0]}x{shape[1]}')
         batches = self._check_batches(history)
         seen_keys = self._seen_keys(seen, batches)
-        reg, loss = self.regressor_for(str(run_id), batches, label_mode, float(binary_top_fraction))
+        reg, loss = self.regressor_for(str(run_id), int(regressor_seed), batches, label_mode, float(binary_top_fraction))
 
         sample_seed = derive_seed('sample', int(seed))
         gen = torch.Generator().manual_seed(sample_seed)

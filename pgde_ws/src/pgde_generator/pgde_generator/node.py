@@ -64,7 +64,7 @@ def request_to_kwargs(req) -> dict:
         run_id=req.run_id, generation=int(req.generation), history=history,
         # A seen entry may carry only its id (height = width = 0): the evolver knows ids, not bodies.
         seen=[m.id if m.height == 0 and m.width == 0 else body_from_msg(m, validate=False) for m in req.seen],
-        count=int(req.count), seed=int(req.seed),
+        count=int(req.count), seed=int(req.seed), regressor_seed=int(req.regressor_seed),
         label_mode=req.label_mode or 'soft',
         binary_top_fraction=req.binary_top_fraction or DEFAULT_BINARY_TOP_FRACTION,
         use_confidence=bool(req.use_confidence), use_guidance=bool(req.use_guidance),

@@ -22,7 +22,8 @@ def batch(seed, k=8):
 
 
 def request(**over):
-    req = dict(run_id='run-a', generation=1, history=[batch(0), batch(1)], seen=[], count=12, seed=5)
+    req = dict(run_id='run-a', generation=1, history=[batch(0), batch(1)], seen=[], count=12, seed=5,
+               regressor_seed=3)
     req.update(over)
     return req
 
@@ -56,8 +57,11 @@ def test_deterministic_by_request_across_fresh_and_cached_generators(tiny_weight
     assert as_tuple(warm) == as_tuple(fresh) == as_tuple(again)
     other_seed = cached.generate(**request(seed=6))
     assert [b.tobytes() for b in other_seed.bodies] != [b.tobytes() for b in warm.bodies]
-    other_run = cached.generate(**request(run_id='run-b'))
-    assert other_run.preference != warm.preference  # regressor init is seeded by run_id
+    other_regressor = cached.generate(**request(regressor_seed=4))
+    assert other_regressor.preference != warm.preference  # regressor init and training follow regressor_seed
+    # run_id only names the cache entry: a run repeated under a new run_id (the default one carries the
+    # start time) gets the same answer from its seed.
+    assert as_tuple(cached.generate(**request(run_id='run-b'))) == as_tuple(warm)
 
 
 def test_regressor_state_carries_over_between_generations(tiny_weights):
@@ -73,7 +77,7 @@ def test_lru_cache_is_capped(tiny_weights):
     gen = OffspringGenerator(FAST, weights=tiny_weights, max_runs=2)
     for run in ('r1', 'r2', 'r3'):
         gen.generate(**request(run_id=run, count=2))
-    assert list(gen._runs) == ['r2', 'r3']
+    assert [run_id for run_id, _ in gen._runs] == ['r2', 'r3']
 
 
 def test_switches_soft_binary_confidence_guidance(tiny_weights):

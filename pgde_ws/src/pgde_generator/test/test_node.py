@@ -96,6 +96,10 @@ def test_service_returns_valid_new_bodies_deterministically(client):
     assert resp.regressor_loss >= 0 and 0 <= resp.mean_confidence <= 1 and 0 <= resp.valid_raw_fraction <= 1
     again = client(make_request())
     assert [bytes(m.voxels) for m in again.bodies] == [bytes(m.voxels) for m in resp.bodies]
+    renamed = client(make_request(run_id='node-test-2'))  # run_id names the run; it does not seed it
+    assert list(renamed.preference) == list(resp.preference)
+    reseeded = client(make_request(regressor_seed=12))
+    assert list(reseeded.preference) != list(resp.preference)
 
 
 def test_empty_batch_is_a_clear_error(client):
