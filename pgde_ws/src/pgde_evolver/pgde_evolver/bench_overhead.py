@@ -7,10 +7,12 @@
    node and one generator node as child processes: goals, feedback, service calls, publishing and
    recording), ``--repeats`` times each way, alternating, with the same (warm after round 1)
    evaluator and generator throughout.  Loop time comes from the recorded
-   generation summaries, so process start-up and discovery are excluded.  Prints, for the fastest
-   run of each way, where the time went (evaluator compute as the evaluator timed it, generator
-   calls, the rest: dispatch, results, publishing, recording), the added milliseconds per
-   evaluation, and whether every run ended with the same population.
+   generation summaries, so process start-up and discovery are excluded.  Prints the added
+   milliseconds per evaluation of each round (ROS run minus the in-process run just before it)
+   and of the fastest run of each way, where the fastest runs' time went (evaluator compute as
+   the evaluator timed it, generator calls, the rest: dispatch, results, publishing, recording),
+   and whether every run ended with the same population.  One evaluation varies by up to 15 %
+   between identical runs on a small VM, so use several rounds (``--repeats 6``).
 2. Scaling: the same batch of PPO evaluations through the evaluator pool with one and with two
    evaluator nodes (best of ``--repeats``); prints evaluations per minute and the ratio.
 
@@ -143,8 +145,9 @@ def overhead(budget: int, seed: int, mode: str, repeats: int, out_dir: Path) -> 
             ros_dir = out_dir / f'ros{r}'
             ros_dir.mkdir(parents=True, exist_ok=True)
             runs['ROS'].append(over_ros(_cheap_config(budget, seed, f'overhead-{r}'), ros_dir))
-            print(f'  round {r + 1}/{repeats}: in-process {runs["in-process"][-1].loop_s:.2f} s, '
-                  f'over ROS {runs["ROS"][-1].loop_s:.2f} s')
+            t_in, t_ros = runs['in-process'][-1].loop_s, runs['ROS'][-1].loop_s
+            print(f'  round {r + 1}/{repeats}: in-process {t_in:.2f} s, over ROS {t_ros:.2f} s: '
+                  f'{1000.0 * (t_ros - t_in) / budget:+.1f} ms per evaluation')
     finally:
         for p in procs:
             p.stop()
@@ -157,10 +160,14 @@ def overhead(budget: int, seed: int, mode: str, repeats: int, out_dir: Path) -> 
     same = all(a.population == b.population and np.allclose(a.fitness, b.fitness)
                for a, b in zip(runs['in-process'], runs['ROS']))
     added_ms = 1000.0 * (t_ros.loop_s - t_in.loop_s) / budget
-    print(f'  ROS adds {added_ms:.1f} ms per evaluation (target <= 50); '
+    per_round = [1000.0 * (b.loop_s - a.loop_s) / budget for a, b in zip(runs['in-process'], runs['ROS'])]
+    print(f'  ROS adds {added_ms:.1f} ms per evaluation, fastest run of each way (target <= 50); per round: '
+          f'median {np.median(per_round):.1f}, range {min(per_round):.1f} to {max(per_round):.1f}; '
           f'same final population both ways in every round: {same}')
     return dict(inprocess_s=round(t_in.loop_s, 3), ros_s=round(t_ros.loop_s, 3),
                 added_ms_per_eval=round(added_ms, 2), same_population=bool(same),
+                added_ms_per_round=[round(v, 2) for v in per_round],
+                added_ms_median_round=round(float(np.median(per_round)), 2),
                 added_ms_compute=round(1000.0 * (t_ros.compute_s - t_in.compute_s) / budget, 2),
                 added_ms_generator=round(1000.0 * (t_ros.generate_s - t_in.generate_s) / budget, 2),
                 added_ms_rest=round(1000.0 * (t_ros.rest_s - t_in.rest_s) / budget, 2),
