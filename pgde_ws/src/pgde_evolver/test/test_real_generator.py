@@ -20,3 +20,11 @@ def test_pgde_run_with_the_real_generator(fakes):
     later = result.summaries[1:]
     assert not any(s.generator_fallback for s in later), [s.note for s in later]
     assert sum(r.candidate.origin == 'diffusion' for s in later for r in s.offspring) == sum(s.n_d for s in later)
+
+    # The run is a function of its seed: a fresh generator and another run id (the default one carries
+    # the start time) give the same bodies and fitness.
+    again = run_evolution(EvolutionConfig(**{**cfg.to_dict(), 'run_id': 'real-again'}), fakes.Evaluator().evaluate,
+                          generator_module.OffspringGenerator().generate, progress=None)
+    bodies = [[r.candidate.id for r in s.offspring] for s in result.summaries]
+    assert [[r.candidate.id for r in s.offspring] for s in again.summaries] == bodies
+    assert list(again.fitness) == list(result.fitness)
