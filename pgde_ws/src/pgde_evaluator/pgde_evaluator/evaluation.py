@@ -26,7 +26,7 @@ from typing import Callable, Optional
 import gymnasium
 import numpy as np
 
-from pgde_core import check_valid
+from pgde_core import check_valid, sample_random_body
 
 EVALUATION_MODES = ('ppo', 'open_loop')
 DEFAULT_MODE = 'ppo'
@@ -37,6 +37,8 @@ DEFAULT_TASK = 'pgde/Walker-v0'
 DEFAULT_STEPS = {'ppo': 50_000, 'open_loop': 12_000}
 # Largest budget accepted (100x EvoGym's 1e6): guards against a typo or a hostile goal.
 MAX_STEPS = 100_000_000
+# Steps of the warm-up evaluation: one PPO rollout and update (16 envs x 32), one open-loop episode.
+WARM_UP_STEPS = 512
 
 ProgressFn = Callable[[int, int, float], None]
 CancelFn = Callable[[], bool]
@@ -149,6 +151,20 @@ def evaluate_body(body, task: str = DEFAULT_TASK, mode: str = DEFAULT_MODE, step
     return EvaluationOutcome(fitness=float(fitness), env_steps=clock.steps, wall_time_s=wall,
                              sim_time_s=clock.seconds, learn_time_s=max(0.0, wall - clock.seconds),
                              controller=controller)
+
+
+def warm_up(task: str = DEFAULT_TASK, mode: str = DEFAULT_MODE) -> float:
+    """Run one tiny evaluation in ``mode``; returns its seconds.
+
+    A fresh process pays one-time costs in its first evaluation: imports (stable-baselines3 for
+    PPO) and torch's first passes, about 3 s on top of a 4-s PPO evaluation of 20k steps in the
+    evaluator node.  An evaluator calls this before it offers its action, so that none of that is
+    timed as an evaluation or weighs on two evaluators against one.  Later evaluations do not
+    depend on it: each one seeds everything it draws from.
+    """
+    t0 = time.perf_counter()
+    evaluate_body(sample_random_body(np.random.default_rng(0)), task, mode, WARM_UP_STEPS, seed=0)
+    return time.perf_counter() - t0
 
 
 def rollout(env, controller, seed: int, should_cancel: Optional[CancelFn] = None) -> float:

@@ -37,7 +37,8 @@ from pgde_interfaces.action import EvaluateMorphology
 from pgde_interfaces.msg import Evaluation
 from pgde_core.ros_conversion import body_from_msg
 
-from .evaluation import DEFAULT_MODE, DEFAULT_STEPS, DEFAULT_TASK, EVALUATION_MODES, Cancelled, evaluate_body
+from .evaluation import (DEFAULT_MODE, DEFAULT_STEPS, DEFAULT_TASK, EVALUATION_MODES, Cancelled, evaluate_body,
+                         task_ids, warm_up)
 
 # name -> (default, description): every parameter of the node, in one place.
 PARAMETERS = {
@@ -49,6 +50,9 @@ PARAMETERS = {
     'seed_offset': (0, 'Added to every goal seed (the result reports the sum).'),
     'evaluator_name': ('', "Name written into results; empty = the node's fully qualified name."),
     'feedback_period_s': (1.0, 'Feedback is published at most this often, in seconds.'),
+    'warm_up': (True, "Run one tiny evaluation at start, before the action is offered, so that the process's "
+                      'one-time costs (imports, torch set-up: about 3 s for ppo) are not part of its first '
+                      'evaluation.'),
 }
 
 
@@ -73,6 +77,8 @@ class EvaluatorNode(Node):
         p = {name: self.get_parameter(name).value for name in PARAMETERS}
         if p['mode'] not in EVALUATION_MODES:
             raise ValueError(f"parameter mode is {p['mode']!r}; modes: {', '.join(EVALUATION_MODES)}")
+        if p['task'] not in task_ids():
+            raise ValueError(f"parameter task is {p['task']!r}; tasks: {', '.join(task_ids())}")
         if p['train_steps'] < 0:
             raise ValueError(f"parameter train_steps is {p['train_steps']}; give 0 (mode default) or more")
         self.task, self.mode, self.seed_offset = p['task'], p['mode'], int(p['seed_offset'])
@@ -86,13 +92,14 @@ class EvaluatorNode(Node):
         # it must be cheap: polling goal_handle.is_cancel_requested (a locked call into rcl) took
         # 4 % of an open-loop evaluation's time (py-spy profile of the node).
         self._cancel = threading.Event()
+        warm_up_s = warm_up(self.task, self.mode) if p['warm_up'] else 0.0
         self._server = ActionServer(
             self, EvaluateMorphology, '~/evaluate', execute_callback=self._execute,
             goal_callback=self._on_goal, cancel_callback=self._on_cancel,
             callback_group=ReentrantCallbackGroup(), result_timeout=RESULT_TIMEOUT_S)
         self.get_logger().info(
             f'{self.evaluator_name}: serving {self.resolve_action_name()} (mode {self.mode}, task {self.task}, '
-            f'{self.train_steps} steps, seed offset {self.seed_offset})')
+            f'{self.train_steps} steps, seed offset {self.seed_offset}; warm-up {warm_up_s:.1f} s)')
 
     def resolve_action_name(self) -> str:
         return self.resolve_service_name('~/evaluate')

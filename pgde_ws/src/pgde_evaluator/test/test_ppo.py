@@ -5,7 +5,7 @@ import pytest
 
 from pgde_core import SPEED_BOT
 from pgde_evaluator import ppo
-from pgde_evaluator.evaluation import Cancelled, evaluate_body, random_policy_return
+from pgde_evaluator.evaluation import Cancelled, evaluate_body, random_policy_return, warm_up
 
 WALKER = 'pgde/Walker-v0'
 ROLLOUT = ppo.N_ENVS * ppo.PPO_KWARGS['n_steps']  # env steps per PPO update
@@ -48,3 +48,10 @@ def test_cancel_stops_training_at_the_next_env_step():
     with pytest.raises(Cancelled):
         evaluate_body(SPEED_BOT, WALKER, 'ppo', 10**7, seed=0, should_cancel=cancel_after_100_vector_steps)
     assert len(calls) == 101
+
+
+def test_warm_up_leaves_later_evaluations_unchanged():
+    before = evaluate_body(SPEED_BOT, WALKER, 'ppo', ROLLOUT, seed=3)
+    assert warm_up(WALKER, 'ppo') > 0
+    after = evaluate_body(SPEED_BOT, WALKER, 'ppo', ROLLOUT, seed=3)
+    assert after.fitness == before.fitness and after.env_steps == before.env_steps
