@@ -64,6 +64,21 @@ def test_pgde_run_with_generator_and_two_evaluators(ros_node, processes, tmp_pat
     assert 'best' in out.lower()
     assert wait_for(lambda: len(received) == 3, 20), 'a subscriber sees every generation'
 
+    # The same seed and config in one process, under another run id, give the same run.
+    import torch
+    from pgde_evolver.bench_overhead import in_process
+    from pgde_evolver.config import EvolutionConfig
+    from pgde_generator.generator import OffspringGenerator
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # as in the generator node: sampling is bitwise repeatable per thread count
+    try:
+        local = in_process(EvolutionConfig(method='pgde', budget=12, population_size=4, offspring_per_generation=4,
+                                           seed=3, run_id='pgde-in-process'), 'open_loop', OffspringGenerator())
+    finally:
+        torch.set_num_threads(threads)
+    assert local.population == [m.id for m in gens[-1].population]
+    assert local.fitness == list(gens[-1].population_fitness)
+
 
 def test_external_evaluator_and_replay(ros_node, processes, tmp_path):
     external(processes, 'my_evaluator')
