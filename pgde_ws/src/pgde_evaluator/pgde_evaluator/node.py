@@ -37,8 +37,8 @@ from pgde_interfaces.action import EvaluateMorphology
 from pgde_interfaces.msg import Evaluation
 from pgde_core.ros_conversion import body_from_msg
 
-from .evaluation import (DEFAULT_MODE, DEFAULT_STEPS, DEFAULT_TASK, EVALUATION_MODES, Cancelled, evaluate_body,
-                         task_ids, warm_up)
+from .evaluation import (DEFAULT_MODE, DEFAULT_STEPS, DEFAULT_TASK, EVALUATION_MODES, Cancelled, check_task,
+                         evaluate_body, warm_up)
 
 # name -> (default, description): every parameter of the node, in one place.
 PARAMETERS = {
@@ -77,8 +77,10 @@ class EvaluatorNode(Node):
         p = {name: self.get_parameter(name).value for name in PARAMETERS}
         if p['mode'] not in EVALUATION_MODES:
             raise ValueError(f"parameter mode is {p['mode']!r}; modes: {', '.join(EVALUATION_MODES)}")
-        if p['task'] not in task_ids():
-            raise ValueError(f"parameter task is {p['task']!r}; tasks: {', '.join(task_ids())}")
+        try:
+            check_task(p['task'])
+        except ValueError as exc:
+            raise ValueError(f'parameter task: {exc}') from None
         if p['train_steps'] < 0:
             raise ValueError(f"parameter train_steps is {p['train_steps']}; give 0 (mode default) or more")
         self.task, self.mode, self.seed_offset = p['task'], p['mode'], int(p['seed_offset'])

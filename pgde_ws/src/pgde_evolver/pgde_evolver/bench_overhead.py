@@ -11,8 +11,8 @@
    milliseconds per evaluation of each round (ROS run minus the in-process run just before it)
    and of the fastest run of each way, where the fastest runs' time went (evaluator compute as
    the evaluator timed it, generator calls, the rest: dispatch, results, publishing, recording),
-   and whether every run ended with the same population.  One evaluation varies by up to 15 %
-   between identical runs on a small VM, so use several rounds (``--repeats 6``).
+   and whether every run ended with the same population.  The same run varies by up to 10-15 %
+   between rounds on a small VM, so use several rounds (``--repeats 6``).
 2. Scaling: the same batch of PPO evaluations through the evaluator pool with one and with two
    evaluator nodes (best of ``--repeats``); prints evaluations per minute and the ratio.
 
@@ -139,6 +139,11 @@ def overhead(budget: int, seed: int, mode: str, repeats: int, out_dir: Path) -> 
     procs = _children([('pgde_evaluator', 'evaluator', 'bench_evaluator', {'mode': mode}),
                        ('pgde_generator', 'generator', 'generator', {})], out_dir)
     runs = {'in-process': [], 'ROS': []}
+
+    def added_ms(in_process_s: float, ros_s: float) -> float:
+        """Milliseconds per evaluation that the ROS way took over the in-process way."""
+        return 1000.0 * (ros_s - in_process_s) / budget
+
     try:
         for r in range(repeats):
             runs['in-process'].append(in_process(_cheap_config(budget, seed, f'overhead-{r}'), mode, generator))
@@ -147,7 +152,7 @@ def overhead(budget: int, seed: int, mode: str, repeats: int, out_dir: Path) -> 
             runs['ROS'].append(over_ros(_cheap_config(budget, seed, f'overhead-{r}'), ros_dir))
             t_in, t_ros = runs['in-process'][-1].loop_s, runs['ROS'][-1].loop_s
             print(f'  round {r + 1}/{repeats}: in-process {t_in:.2f} s, over ROS {t_ros:.2f} s: '
-                  f'{1000.0 * (t_ros - t_in) / budget:+.1f} ms per evaluation')
+                  f'{added_ms(t_in, t_ros):+.1f} ms per evaluation')
     finally:
         for p in procs:
             p.stop()
@@ -156,21 +161,21 @@ def overhead(budget: int, seed: int, mode: str, repeats: int, out_dir: Path) -> 
     for label, attr in (('evaluator compute', 'compute_s'), ('generator calls', 'generate_s'),
                         ('dispatch, recording, rest', 'rest_s'), ('loop total', 'loop_s')):
         a, b = getattr(t_in, attr), getattr(t_ros, attr)
-        print(f'  {label:24s} {a:10.2f} {b:10.2f} {1000.0 * (b - a) / budget:+14.1f}')
+        print(f'  {label:24s} {a:10.2f} {b:10.2f} {added_ms(a, b):+14.1f}')
     same = all(a.population == b.population and np.allclose(a.fitness, b.fitness)
                for a, b in zip(runs['in-process'], runs['ROS']))
-    added_ms = 1000.0 * (t_ros.loop_s - t_in.loop_s) / budget
-    per_round = [1000.0 * (b.loop_s - a.loop_s) / budget for a, b in zip(runs['in-process'], runs['ROS'])]
-    print(f'  ROS adds {added_ms:.1f} ms per evaluation, fastest run of each way (target <= 50); per round: '
+    fastest = added_ms(t_in.loop_s, t_ros.loop_s)
+    per_round = [added_ms(a.loop_s, b.loop_s) for a, b in zip(runs['in-process'], runs['ROS'])]
+    print(f'  ROS adds {fastest:.1f} ms per evaluation, fastest run of each way (target <= 50); per round: '
           f'median {np.median(per_round):.1f}, range {min(per_round):.1f} to {max(per_round):.1f}; '
           f'same final population both ways in every round: {same}')
     return dict(inprocess_s=round(t_in.loop_s, 3), ros_s=round(t_ros.loop_s, 3),
-                added_ms_per_eval=round(added_ms, 2), same_population=bool(same),
+                added_ms_per_eval=round(fastest, 2), same_population=bool(same),
                 added_ms_per_round=[round(v, 2) for v in per_round],
                 added_ms_median_round=round(float(np.median(per_round)), 2),
-                added_ms_compute=round(1000.0 * (t_ros.compute_s - t_in.compute_s) / budget, 2),
-                added_ms_generator=round(1000.0 * (t_ros.generate_s - t_in.generate_s) / budget, 2),
-                added_ms_rest=round(1000.0 * (t_ros.rest_s - t_in.rest_s) / budget, 2),
+                added_ms_compute=round(added_ms(t_in.compute_s, t_ros.compute_s), 2),
+                added_ms_generator=round(added_ms(t_in.generate_s, t_ros.generate_s), 2),
+                added_ms_rest=round(added_ms(t_in.rest_s, t_ros.rest_s), 2),
                 inprocess_runs_s=[round(t.loop_s, 3) for t in runs['in-process']],
                 ros_runs_s=[round(t.loop_s, 3) for t in runs['ROS']])
 

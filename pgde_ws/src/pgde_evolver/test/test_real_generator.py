@@ -1,5 +1,7 @@
 """A short PGDE run with the real pgde_generator (skipped when it or its prior weights are missing)."""
 
+import dataclasses
+
 import pytest
 
 from pgde_evolver.config import EvolutionConfig
@@ -23,7 +25,7 @@ def test_pgde_run_with_the_real_generator(fakes):
 
     # The run is a function of its seed: a fresh generator and another run id (the default one carries
     # the start time) give the same bodies and fitness.
-    again = run_evolution(EvolutionConfig(**{**cfg.to_dict(), 'run_id': 'real-again'}), fakes.Evaluator().evaluate,
+    again = run_evolution(dataclasses.replace(cfg, run_id='real-again'), fakes.Evaluator().evaluate,
                           generator_module.OffspringGenerator().generate, progress=None)
     bodies = [[r.candidate.id for r in s.offspring] for s in result.summaries]
     assert [[r.candidate.id for r in s.offspring] for s in again.summaries] == bodies
