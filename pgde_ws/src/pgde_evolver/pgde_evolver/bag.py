@@ -2,8 +2,9 @@
 
 The file is scanned record by record from the start (mcap's StreamReader), never through
 the summary section, so a bag whose writer was killed (no summary, a torn last chunk) still
-yields every message before the damage.  Only the pgde_interfaces types of messages.TOPICS
-are ever deserialised; anything else in the file is skipped.
+yields every message before the damage.  Only the types of messages.TOPICS are kept (their
+bytes, so that a resumed run copies them) and only the pgde_interfaces ones are deserialised;
+anything else in the file is skipped.
 """
 
 from __future__ import annotations
@@ -19,9 +20,9 @@ from rclpy.serialization import deserialize_message
 
 from .config import EvolutionConfig
 from .loop import Candidate, EvalResult, GenerationSummary, RunState, evaluation_seed
-from .messages import (MESSAGE_TYPES, TOPIC_CANDIDATES, TOPIC_EVALUATIONS, TOPIC_GENERATION,
-                       TOPIC_GENERATOR_REPORT, TOPIC_RUN_INFO, TOPICS, batch_from_msg, evaluation_from_msg,
-                       report_from_msg, run_info_from_msg, summary_from_msg, type_name)
+from .messages import (MESSAGE_TYPES, TOPIC_BEST_BODY_IMAGE, TOPIC_CANDIDATES, TOPIC_EVALUATIONS,
+                       TOPIC_GENERATION, TOPIC_GENERATOR_REPORT, TOPIC_RUN_INFO, TOPICS, batch_from_msg,
+                       evaluation_from_msg, report_from_msg, run_info_from_msg, summary_from_msg, type_name)
 
 # A record longer than this is taken as corruption (a whole bag of a 200-evaluation run is ~1 MB).
 RECORD_SIZE_LIMIT = 256 * 2 ** 20
@@ -121,6 +122,8 @@ def read_run(path: str | os.PathLike) -> BagContents:
     reports: Dict[int, dict] = {}
     known: Dict[str, Candidate] = {}
     for topic, _, data in records:
+        if topic == TOPIC_BEST_BODY_IMAGE:
+            continue  # a picture of what the generation message holds: nothing to restore from it
         try:
             msg = deserialize_message(data, TOPICS[topic])
             if topic == TOPIC_RUN_INFO:

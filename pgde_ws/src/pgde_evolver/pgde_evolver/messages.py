@@ -1,11 +1,14 @@
-"""Loop objects <-> pgde_interfaces messages, the recorded topics, and their ros2msg schemas.
+"""Loop objects <-> messages, the recorded topics, and their ros2msg schemas.
 
 Used by the MCAP recorder, the bag reader, replay and the evolver node's publisher, so a
-message means the same thing on the wire and in the bag.
+message means the same thing on the wire and in the bag.  Besides pgde_interfaces, each
+generation's best body is a standard sensor_msgs/msg/Image, so that viewers such as Foxglove
+show it without the PGDE types.
 """
 
 from __future__ import annotations
 
+import array
 import json
 import math
 import re
@@ -17,9 +20,11 @@ import numpy as np
 from pgde_core import as_body
 from pgde_core.ros_conversion import body_to_msg
 from pgde_interfaces.msg import Evaluation, Generation, GeneratorReport, Morphology, MorphologyBatch, RunInfo
+from sensor_msgs.msg import Image
 
 from .config import EvolutionConfig
 from .loop import Candidate, EvalResult, GenerationSummary
+from .pictures import body_image
 
 # Recorded topics (absolute names in the bag; the node publishes them under its namespace).
 TOPIC_RUN_INFO = '/pgde/run_info'
@@ -27,13 +32,18 @@ TOPIC_CANDIDATES = '/pgde/candidates'
 TOPIC_EVALUATIONS = '/pgde/evaluations'
 TOPIC_GENERATION = '/pgde/generation'
 TOPIC_GENERATOR_REPORT = '/pgde/generator_report'
+TOPIC_BEST_BODY_IMAGE = '/pgde/best_body_image'
 TOPICS: Dict[str, type] = {
     TOPIC_RUN_INFO: RunInfo,
     TOPIC_CANDIDATES: MorphologyBatch,
     TOPIC_EVALUATIONS: Evaluation,
     TOPIC_GENERATION: Generation,
     TOPIC_GENERATOR_REPORT: GeneratorReport,
+    TOPIC_BEST_BODY_IMAGE: Image,
 }
+# Published transient_local (latched), so a viewer that connects mid-run sees the latest state.
+LATCHED_TOPICS = (TOPIC_GENERATION, TOPIC_BEST_BODY_IMAGE)
+BEST_BODY_CELL_PX = 32   # pixels per voxel of the best body's picture (a 5x5 body: 160 x 160)
 # Types a bag may contain, by their ROS 2 name; nothing else is ever deserialised.
 MESSAGE_TYPES: Dict[str, type] = {f'pgde_interfaces/msg/{cls.__name__}': cls
                                   for cls in (RunInfo, MorphologyBatch, Evaluation, Generation, GeneratorReport,
@@ -41,7 +51,8 @@ MESSAGE_TYPES: Dict[str, type] = {f'pgde_interfaces/msg/{cls.__name__}': cls
 
 
 def type_name(cls: type) -> str:
-    return f'pgde_interfaces/msg/{cls.__name__}'
+    """The ROS 2 name of a message class: pgde_interfaces/msg/Generation, sensor_msgs/msg/Image."""
+    return f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}'
 
 
 # ------------------------------------------------------------------------------- schemas
@@ -174,6 +185,24 @@ def summary_from_msg(msg: Generation, known: Optional[Dict[str, Candidate]] = No
         mean_fitness=float(msg.mean_fitness), delta=float(msg.delta), p_m=float(msg.p_m), n_m=int(msg.n_m),
         n_d=int(msg.n_d), evaluations_used=int(msg.evaluations_used), budget=int(msg.budget),
         wall_time_s=float(msg.wall_time_s), generator_fallback=bool(msg.generator_fallback), note=str(msg.note))
+
+
+def image_to_msg(rgb: np.ndarray, stamp_ns: int) -> Image:
+    """An (H, W, 3) uint8 array as a sensor_msgs/msg/Image, encoding rgb8, rows top to bottom."""
+    rgb = np.ascontiguousarray(rgb, dtype=np.uint8)
+    if rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise ValueError(f'an rgb8 image needs shape (H, W, 3), not {rgb.shape}')
+    msg = Image(height=rgb.shape[0], width=rgb.shape[1], encoding='rgb8', is_bigendian=0, step=3 * rgb.shape[1])
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp_ns), 10 ** 9)
+    msg.data = array.array('B', rgb.tobytes())  # the message's own type: no per-byte check
+    return msg
+
+
+def best_body_image_msg(summary: GenerationSummary, stamp_ns: int) -> Optional[Image]:
+    """The picture of the generation's best body (None when no evaluation has succeeded yet)."""
+    if summary.best is None:
+        return None
+    return image_to_msg(body_image(summary.best.body, BEST_BODY_CELL_PX), stamp_ns)
 
 
 REPORT_FIELDS = ('generation', 'regressor_loss', 'mean_confidence', 'requested', 'returned', 'valid_raw_fraction',

@@ -5,25 +5,36 @@ loop's evaluate_batch is an EvaluatorPool over every EvaluateMorphology server o
 generate is the generate_offspring service.  When none is on the graph after a short wait and
 ``spawn_local`` is on, the node starts local ones as child processes and stops them at the end.
 The run is recorded to <output_dir>/<run_id>.mcap as it goes and published on the topics of the
-contract (candidates, evaluations, generation).
+contract (candidates, evaluations, generation, best_body_image).
+
+Failing fast: a local node that exits while the evolver waits for it to come up stops the start-up
+at once, with the node's last output line and its log.  SIGINT and SIGTERM stop a run cleanly
+(never in the middle of a bag write): the evolver says after which generation, that the bag is
+complete up to there, and the command that resumes it, and exits 128 + the signal (130 for Ctrl-C).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import shlex
+import signal
 import sys
 import threading
+import time
 from pathlib import Path
-from typing import List, Optional
+from typing import Callable, List, Optional
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rcl_interfaces.msg import ParameterDescriptor
 
 from pgde_core.processes import NodeProcess, clean_shm, node_argv
 from pgde_interfaces.msg import Evaluation, Generation, MorphologyBatch
+from sensor_msgs.msg import Image
 
 from . import messages
 from .config import PARAMETERS, EvolutionConfig
@@ -54,6 +65,63 @@ class ParameterError(ValueError):
     pass
 
 
+class StartupError(RuntimeError):
+    """A local node the evolver started exited before it came up."""
+
+
+def last_line(text: str) -> str:
+    """The last non-blank line of a node's output: where it says why it stopped."""
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    return lines[-1] if lines else '(no output)'
+
+
+def ros_value(value) -> str:
+    """A parameter value as ``-p name:=VALUE`` reads it back (ROS's YAML literals)."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+class StopSignals:
+    """SIGINT and SIGTERM raise KeyboardInterrupt in the main thread, except inside ``held()``:
+    there the signal waits until the block ends, so a bag write is never torn.  Once a stop has
+    begun (``stopping()``), further signals are only noted: the clean-up is bounded and finishes."""
+
+    def __init__(self):
+        self.signum: Optional[int] = None
+        self._depth = 0
+        self._pending = False
+        self._stopping = False
+
+    def install(self) -> 'StopSignals':
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum, _frame):
+        if self._stopping:
+            return
+        self.signum = signum
+        if self._depth:
+            self._pending = True
+        else:
+            raise KeyboardInterrupt
+
+    def stopping(self):
+        self._stopping = True
+
+    @contextlib.contextmanager
+    def held(self):
+        self._depth += 1
+        try:
+            yield
+        finally:
+            self._depth -= 1
+            if not self._depth and self._pending and not self._stopping:
+                self._pending = False
+                raise KeyboardInterrupt
+
+
 class EvolverNode(Node):
     def __init__(self, **node_kwargs):
         node_kwargs.setdefault('namespace', DEFAULT_NAMESPACE)
@@ -64,9 +132,17 @@ class EvolverNode(Node):
         self.pub_candidates = self.create_publisher(MorphologyBatch, 'candidates', 10)
         self.pub_evaluations = self.create_publisher(Evaluation, 'evaluations', 100)
         self.pub_generation = self.create_publisher(Generation, 'generation', latched)
+        # Latched too, but only the latest picture matters to a viewer that joins.
+        self.pub_best_body_image = self.create_publisher(
+            Image, 'best_body_image', QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                                 durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.children: List[NodeProcess] = []
         self.pool: Optional[EvaluatorPool] = None              # set by run()
         self.generator_client: Optional[GeneratorClient] = None
+        # How far the run got, for the message of an interrupted run.
+        self.bag_path: Optional[Path] = None
+        self.last_summary = None
+        self.run_finished = False
 
     # -- parameters: declared in one place, checked before anything starts -------------------
     def _declare_parameters(self):
@@ -106,6 +182,10 @@ class EvolverNode(Node):
 
     def on_generation(self, summary):
         self.pub_generation.publish(messages.summary_to_msg(summary))
+        image = messages.best_body_image_msg(summary, self.get_clock().now().nanoseconds)
+        if image is not None:
+            self.pub_best_body_image.publish(image)
+        self.last_summary = summary
 
     # -- local nodes ---------------------------------------------------------------------------
     def _start_child(self, package: str, executable: str, node_name: str, params: dict, log_dir: Path):
@@ -113,6 +193,21 @@ class EvolverNode(Node):
         child = NodeProcess(argv, log_path=log_dir / f'{node_name}.log', name=node_name).start()
         self.children.append(child)
         self.get_logger().info(f'started local {package}/{executable} as {node_name} (pid {child.pid})')
+
+    def _wait_for_local(self, ready: Callable, timeout_s: float):
+        """Poll ``ready()`` until it gives something true or ``timeout_s`` passes; a local node that
+        exits meanwhile raises StartupError at once, with its last output line and its log."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            found = ready()
+            if found or time.monotonic() >= deadline:
+                return found
+            dead = [child for child in self.children if not child.alive()]
+            if dead:
+                raise StartupError('\n'.join(
+                    f'local node {child.name} exited during start-up (exit code {child.proc.returncode}): '
+                    f'{last_line(child.output())} (log: {child.log_path})' for child in dead))
+            time.sleep(0.1)
 
     def stop_children(self):
         stopped = False
@@ -124,7 +219,8 @@ class EvolverNode(Node):
             clean_shm()
 
     # -- the run -------------------------------------------------------------------------------
-    def run(self):
+    def run(self, hold_signals: Callable = contextlib.nullcontext):
+        """The whole run; ``hold_signals()`` guards each bag write (StopSignals.held)."""
         cfg, opts = self.config, self.opts
         out_dir = Path(opts['output_dir']).expanduser().resolve()
         resume = None
@@ -151,28 +247,30 @@ class EvolverNode(Node):
             for i in range(n):
                 self._start_child('pgde_evaluator', 'evaluator', f'evaluator_{i}',
                                   {'mode': opts['evaluator_mode'], 'task': cfg.task}, log_dir)
-            found = pool.wait_for_evaluators(120.0)
+            found = self._wait_for_local(lambda: pool.wait_for_evaluators(0.0), 120.0)
         if not found:
             raise RuntimeError('no evaluator on the graph (start one, or set spawn_local:=true)')
         self.get_logger().info(f'evaluators: {", ".join(sorted(found))}')
         if generator is not None and not generator.ready(opts['discovery_wait_s']) and opts['spawn_local']:
             self._start_child('pgde_generator', 'generator', 'generator', {}, log_dir)
-            if not generator.ready(120.0):
+            if not self._wait_for_local(lambda: generator.ready(0.0), 120.0):
                 self.get_logger().warning('the local generator did not come up; diffusion offspring will '
                                           'fall back to mutation')
 
         if resume is not None:
             bag_path = resumed_bag_path(opts['resume'])   # starts with the old bag's content
-            recorder = BagRecorder(bag_path, copy_from=opts['resume'])
+            recorder = BagRecorder(bag_path, copy_from=opts['resume'], hold_signals=hold_signals)
         else:
             bag_path = default_bag_path(str(out_dir), cfg.run_id)
-            recorder = BagRecorder(bag_path)
+            recorder = BagRecorder(bag_path, hold_signals=hold_signals)
+        self.bag_path = bag_path
         self.get_logger().info(f'recording to {bag_path}')
         try:
             result = run_evolution(cfg, pool.evaluate_batch, generator.generate if generator else None,
                                    observers=(recorder, self), resume=resume, progress=print)
         finally:
             recorder.close()
+        self.run_finished = True
         for name, ev in sorted(pool.evaluators.items()):
             self.get_logger().info(f'{name}: {ev.stats["done"]} done, {ev.stats["lost"]} lost, '
                                    f'{ev.stats["rejected"]} rejected')
@@ -187,6 +285,27 @@ class EvolverNode(Node):
             report.main([str(bag_path), '--out', str(report_dir), '--gif-mode', opts['evaluator_mode']])
             print(f'report: {report_dir}')
         return result
+
+    def resume_command(self) -> str:
+        """The command that continues this run from its bag, with the node's own non-default parameters."""
+        args = ['ros2', 'run', 'pgde_evolver', 'evolver', '--ros-args', '-p', f'resume:={self.bag_path}']
+        for name, (default, _) in NODE_PARAMETERS.items():
+            if name != 'resume' and self.opts[name] != default:
+                args += ['-p', f'{name}:={ros_value(self.opts[name])}']
+        return shlex.join(args)
+
+    def interrupted_text(self, signum: Optional[int]) -> str:
+        """What an interrupted run tells its user: how far it got, and how to go on."""
+        why = f'interrupted ({signal.Signals(signum).name})' if signum else 'interrupted'
+        if self.run_finished:
+            return f'{why} after the run was complete (bag: {self.bag_path}); the report may be incomplete'
+        if self.bag_path is None or not self.bag_path.exists():
+            return f'{why} before the run started; nothing was recorded'
+        s = self.last_summary
+        where = (f'after generation {s.index} ({s.evaluations_used}/{s.budget} evaluations); '
+                 f'the bag is complete up to there' if s is not None else
+                 'before generation 0 was complete; the bag holds the evaluations finished so far')
+        return f'{why} {where}: {self.bag_path}\nresume with: {self.resume_command()}'
 
 
 def print_help():
@@ -206,7 +325,9 @@ def main(args=None):
     if any(a in ('-h', '--help') for a in user_args):
         print_help()
         return 0
-    rclpy.init(args=argv)
+    # Our own SIGINT/SIGTERM handling: rclpy's would invalidate the context under the running loop.
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopSignals().install()
     try:
         node = EvolverNode()
     except ParameterError as exc:
@@ -219,16 +340,19 @@ def main(args=None):
     spinner.start()
     code = 0
     try:
-        node.run()
+        node.run(hold_signals=stop.held)
     except KeyboardInterrupt:
-        print('evolver: interrupted; the bag holds every finished generation (resume:=<bag>)', file=sys.stderr)
-        code = 130
+        stop.stopping()
+        signum = stop.signum or signal.SIGINT
+        print('evolver: ' + node.interrupted_text(signum).replace('\n', '\nevolver: '), file=sys.stderr, flush=True)
+        code = 128 + signum
     except ExternalShutdownException:
         code = 130
     except (RuntimeError, ValueError, OSError) as exc:
-        print(f'evolver: {exc}', file=sys.stderr)
+        print('evolver: ' + str(exc).replace('\n', '\nevolver: '), file=sys.stderr)
         code = 1
     finally:
+        stop.stopping()
         node.stop_children()
         executor.shutdown()
         spinner.join(10)

@@ -4,6 +4,7 @@ One file per run, ROS 2 profile: ``ros2msg`` schemas named ``pgde_interfaces/msg
 (the .msg text plus its dependencies, rosbag2's format), ``cdr`` messages serialised by
 rclpy.  Topics: /pgde/run_info (RunInfo, first), /pgde/candidates (MorphologyBatch),
 /pgde/evaluations (Evaluation), /pgde/generator_report (GeneratorReport),
+/pgde/best_body_image (sensor_msgs/msg/Image, rgb8, just before its generation's summary),
 /pgde/generation (Generation).
 
 Every message is written as its own chunk and flushed to the OS at once (the file is also
@@ -14,19 +15,20 @@ the summary and index section exists only after close().
 
 from __future__ import annotations
 
+import contextlib
 import os
 import threading
 import time
 from pathlib import Path
-from typing import Optional
+from typing import Callable, Optional
 
 from mcap.writer import CompressionType, Writer
 from rclpy.serialization import serialize_message
 
 from . import __version__
-from .messages import (TOPIC_CANDIDATES, TOPIC_EVALUATIONS, TOPIC_GENERATION, TOPIC_GENERATOR_REPORT,
-                       TOPIC_RUN_INFO, TOPICS, batch_to_msg, evaluation_to_msg, report_to_msg, run_info_to_msg,
-                       schema_text, summary_to_msg, type_name)
+from .messages import (TOPIC_BEST_BODY_IMAGE, TOPIC_CANDIDATES, TOPIC_EVALUATIONS, TOPIC_GENERATION,
+                       TOPIC_GENERATOR_REPORT, TOPIC_RUN_INFO, TOPICS, batch_to_msg, best_body_image_msg,
+                       evaluation_to_msg, report_to_msg, run_info_to_msg, schema_text, summary_to_msg, type_name)
 
 
 def default_bag_path(record_dir: str, run_id: str) -> Path:
@@ -55,11 +57,15 @@ class BagRecorder:
 
     ``copy_from``: a bag of the same run to copy first (resume); its readable messages keep
     their times and come before the new ones.  Never overwrites an existing file.
+    ``hold_signals``: a context manager factory wrapped around every write and the close (the
+    evolver node's StopSignals.held), so that Ctrl-C never lands in the middle of one.
     """
 
-    def __init__(self, path: Optional[str | os.PathLike] = None, copy_from: Optional[str | os.PathLike] = None):
+    def __init__(self, path: Optional[str | os.PathLike] = None, copy_from: Optional[str | os.PathLike] = None,
+                 hold_signals: Callable = contextlib.nullcontext):
         self.path = Path(path) if path is not None else None
         self.copy_from = copy_from
+        self._hold_signals = hold_signals
         self.task = ''
         self._writer: Optional[Writer] = None
         self._file = None
@@ -94,7 +100,7 @@ class BagRecorder:
                                  publish_time=log_time)
 
     def _write(self, topic: str, msg, sync: bool = False):
-        with self._lock:
+        with self._hold_signals(), self._lock:
             if self._writer is None:
                 raise RuntimeError('BagRecorder: on_run_start must come first (or the bag was closed)')
             self._write_raw(topic, serialize_message(msg))
@@ -104,7 +110,7 @@ class BagRecorder:
 
     # ------------------------------------------------------------------ observer
     def on_run_start(self, config, run_id, versions):
-        with self._lock:
+        with self._hold_signals(), self._lock:
             if self._writer is None:
                 if self.path is None:
                     self.path = default_bag_path(config.record_dir, run_id)
@@ -122,12 +128,16 @@ class BagRecorder:
         self._write(TOPIC_GENERATOR_REPORT, report_to_msg(dict(report, generation=generation)))
 
     def on_generation(self, summary):
+        # The picture first: a generation in the bag always has its picture before it.
+        image = best_body_image_msg(summary, time.time_ns())
+        if image is not None:
+            self._write(TOPIC_BEST_BODY_IMAGE, image)
         self._write(TOPIC_GENERATION, summary_to_msg(summary), sync=True)
 
     # ------------------------------------------------------------------ closing
     def close(self):
         """Write the summary section (indexes, statistics) and close the file."""
-        with self._lock:
+        with self._hold_signals(), self._lock:
             if self._writer is not None:
                 self._writer.finish()
                 self._file.close()

@@ -39,7 +39,7 @@ def republish(records, rate: float, namespace: str, wait_s: float, log=print) ->
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    from .messages import TOPIC_GENERATION, TOPICS
+    from .messages import LATCHED_TOPICS, TOPICS
 
     rclpy.init(args=None)
     try:
@@ -47,9 +47,8 @@ def republish(records, rate: float, namespace: str, wait_s: float, log=print) ->
         ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
         publishers = {}
         for topic, cls in TOPICS.items():
-            # generation is latched (transient_local) as the evolver publishes it; the rest are plain reliable.
-            durability = (DurabilityPolicy.TRANSIENT_LOCAL if topic == TOPIC_GENERATION
-                          else DurabilityPolicy.VOLATILE)
+            # Latched (transient_local) where the evolver publishes so; the rest are plain reliable.
+            durability = DurabilityPolicy.TRANSIENT_LOCAL if topic in LATCHED_TOPICS else DurabilityPolicy.VOLATILE
             qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
             publishers[topic] = node.create_publisher(cls, ns + topic[len('/pgde'):], qos)
         deadline = time.monotonic() + wait_s

@@ -20,20 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .pictures import body_image
 from .replay import EXIT_DAMAGED, EXIT_UNUSABLE
-
-# EvoGym's renderer colours (RGB 0..255) for types 0..4; used only when pgde_evaluator is absent.
-_EVOGYM_COLORS = ((255, 255, 255), (38, 38, 38), (191, 191, 191), (253, 142, 62), (109, 175, 214))
-
-
-def body_image(body, cell: int = 32) -> np.ndarray:
-    """RGB image of a body grid: pgde_evaluator.render's drawing when installed, else a plain one."""
-    try:
-        from pgde_evaluator.render import body_image as draw
-    except ImportError:
-        colors = np.array(_EVOGYM_COLORS, dtype=np.uint8)
-        return np.kron(colors[np.asarray(body)], np.ones((cell, cell, 1), np.uint8))
-    return draw(body, cell)
 
 
 def plot_fitness(summaries, path):

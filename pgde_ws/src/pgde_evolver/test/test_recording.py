@@ -1,4 +1,5 @@
-"""The run's MCAP bag: readable by rosbags and mcap, tolerant reading, kill -9, resume."""
+"""The run's MCAP bag: readable by rosbags and mcap, tolerant reading, kill -9, resume, the best
+body's picture as a standard sensor_msgs/msg/Image."""
 
 import os
 import subprocess
@@ -6,12 +7,13 @@ import sys
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from pgde_evolver.bag import BagError, read_run, summary_table
+from pgde_evolver.bag import BagError, read_records, read_run, summary_table
 from pgde_evolver.config import EvolutionConfig
 from pgde_evolver.loop import RunState, run_evolution
-from pgde_evolver.messages import TOPICS, schema_text
+from pgde_evolver.messages import TOPIC_BEST_BODY_IMAGE, TOPICS, schema_text, type_name
 from pgde_evolver.recording import BagRecorder, resumed_bag_path
 
 CFG = dict(budget=60, seed=9, run_id='rec')
@@ -62,10 +64,10 @@ def test_bag_is_readable_by_rosbags(recorded):
             if conn.topic == '/pgde/generation':
                 msg = reader.deserialize(raw, conn.msgtype)
                 gens.append((msg.index, msg.best_fitness, len(msg.offspring), msg.offspring[0].body.id))
-        assert {c.msgtype for c in reader.connections} == {f'pgde_interfaces/msg/{t.__name__}'
-                                                           for t in TOPICS.values()}
+        assert {c.msgtype for c in reader.connections} == {type_name(t) for t in TOPICS.values()}
+        assert 'sensor_msgs/msg/Image' in {c.msgtype for c in reader.connections}
     assert counts == {'/pgde/run_info': 1, '/pgde/candidates': 6, '/pgde/evaluations': 60,
-                      '/pgde/generator_report': 5, '/pgde/generation': 6}
+                      '/pgde/generator_report': 5, '/pgde/best_body_image': 6, '/pgde/generation': 6}
     assert gens == [(s.index, s.best_fitness, len(s.offspring), s.offspring[0].candidate.id)
                     for s in result.summaries]
 
@@ -77,7 +79,7 @@ def test_bag_is_a_ros2_profile_mcap(recorded):
         reader = make_reader(f)
         assert reader.get_header().profile == 'ros2'
         summary = reader.get_summary()
-        assert summary.statistics.message_count == 1 + 6 + 60 + 5 + 6
+        assert summary.statistics.message_count == 1 + 6 + 60 + 5 + 6 + 6
         assert {s.encoding for s in summary.schemas.values()} == {'ros2msg'}
         assert {c.message_encoding for c in summary.channels.values()} == {'cdr'}
         gen_schema = next(s for s in summary.schemas.values() if s.name == 'pgde_interfaces/msg/Generation')
@@ -85,6 +87,37 @@ def test_bag_is_a_ros2_profile_mcap(recorded):
         assert '=' * 80 + '\nMSG: pgde_interfaces/msg/Morphology\n' in gen_schema.data.decode()
         n_gen = sum(1 for _, ch, _ in reader.iter_messages(topics=['/pgde/generation']))
     assert n_gen == len(result.summaries)
+
+
+def test_best_body_images_decode_with_the_standard_sensor_msgs_schema(recorded):
+    """Read with mcap, decoded with rosbags' own sensor_msgs/msg/Image (not the bag's schema): the
+    picture a viewer such as Foxglove shows is the project's drawing of each generation's best body."""
+    from mcap.reader import make_reader
+    from rosbags.typesys import Stores, get_typestore
+    from pgde_evaluator.render import COLORS
+    from pgde_core import EMPTY
+    from pgde_evolver.pictures import body_image
+    path, _, result = recorded
+    standard = get_typestore(Stores.ROS2_JAZZY)
+    images, order = [], []
+    with open(path, 'rb') as f:
+        for schema, channel, message in make_reader(f).iter_messages(topics=[TOPIC_BEST_BODY_IMAGE, '/pgde/generation'],
+                                                                     log_time_order=True):
+            order.append(channel.topic)
+            if channel.topic == TOPIC_BEST_BODY_IMAGE:
+                assert (schema.name, schema.encoding, channel.message_encoding) == ('sensor_msgs/msg/Image',
+                                                                                    'ros2msg', 'cdr')
+                images.append(standard.deserialize_cdr(message.data, 'sensor_msgs/msg/Image'))
+    assert order == [TOPIC_BEST_BODY_IMAGE, '/pgde/generation'] * len(result.summaries), 'picture, then its generation'
+    for image, summary in zip(images, result.summaries):
+        assert image.encoding == 'rgb8' and image.is_bigendian == 0 and image.step == 3 * image.width
+        assert image.width * image.height * 3 == len(image.data) and image.width == image.height == 160
+        pixels = np.asarray(image.data, dtype=np.uint8).reshape(image.height, image.width, 3)
+        present = {tuple(int(v) for v in p) for p in pixels.reshape(-1, 3)}
+        body = summary.best.body
+        assert {COLORS[int(t)] for t in np.unique(body) if t != EMPTY} <= present, 'the body is drawn'
+        assert np.array_equal(pixels, body_image(body, 32))
+        assert image.header.stamp.sec > 0
 
 
 def test_truncated_or_corrupt_bag_yields_complete_generations(recorded, tmp_path):
@@ -148,6 +181,8 @@ def test_resume_equals_uninterrupted(fakes, tmp_path, crash_after, plain):
     contents = read_run(new_bag)
     assert contents.error == '' and key(contents.summaries) == key(full.summaries)
     assert len(contents.resumes) == 1 and contents.resumes[0]['resumed_after_generation'] == str(state.generation)
+    pictures = [t for t, _, _ in read_records(new_bag)[0] if t == TOPIC_BEST_BODY_IMAGE]
+    assert len(pictures) == len(full.summaries), 'the copied generations keep their pictures'
     if not plain:
         assert len(contents.evaluations) == cfg.budget
     assert resumed_bag_path(new_bag).name == 'run.resume2.mcap'

@@ -51,7 +51,8 @@ def test_report_writes_pictures(bag, tmp_path, capsys):
 
 def test_body_image_uses_evogym_colours():
     import numpy as np
-    img = report.body_image(np.array([[3, 4], [1, 2]], np.uint8), cell=4)
+    from pgde_evolver.pictures import body_image
+    img = body_image(np.array([[3, 4], [1, 2]], np.uint8), cell=4)
     assert img.shape == (8, 8, 3)
     assert tuple(img[1, 1]) == (253, 142, 62) and tuple(img[1, 5]) == (109, 175, 214)
 
