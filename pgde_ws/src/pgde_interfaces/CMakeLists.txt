@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Generation.msg"
   "msg/GeneratorReport.msg"
   "msg/RunInfo.msg"
+  "msg/EvaluatorCapacity.msg"
   "srv/GenerateOffspring.srv"
   "action/EvaluateMorphology.action"
   DEPENDENCIES action_msgs

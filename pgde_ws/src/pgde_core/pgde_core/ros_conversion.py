@@ -1,8 +1,12 @@
-"""numpy bodies <-> pgde_interfaces messages.  The only module of pgde_core that imports ROS types."""
+"""numpy bodies <-> pgde_interfaces messages, and where an evaluator's capacity is published.
+
+The only module of pgde_core that imports ROS types.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from pgde_interfaces.msg import Morphology
 
@@ -30,3 +34,13 @@ def body_from_msg(msg: Morphology, validate: bool = True) -> np.ndarray:
         raise InvalidBodyError('bad_size', f'{voxels.size} voxels for a {h}x{w} grid (need {h * w})')
     grid = voxels.reshape(h, w)
     return check_valid(grid) if validate else as_body(grid)
+
+
+# An evaluator advertises how many goals it serves at once (pgde_interfaces/msg/EvaluatorCapacity)
+# on this topic beside its action, latched so that an evolver starting later still learns it.
+CAPACITY_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def capacity_topic(action_name: str) -> str:
+    """The capacity topic of an evaluator's action: /pgde/evaluator/evaluate -> /pgde/evaluator/evaluate/capacity."""
+    return action_name.rstrip('/') + '/capacity'

@@ -6,9 +6,13 @@ The default node is /pgde/evaluator, so its action is /pgde/evaluator/evaluate;
 evaluators with other names or namespaces run side by side, and the evolver
 finds them all by action type.
 
-- One goal at a time: a goal that arrives while one is running is REJECTED, so
-  the sender can give it to another evaluator (nothing is queued).
-- The evaluation runs in an executor worker thread (MultiThreadedExecutor,
+- ``max_concurrent_goals`` goals at a time (default 1): a goal that arrives while
+  that many are running is REJECTED, so the sender can give it to another
+  evaluator (nothing is queued).  The node advertises the number on
+  ``<action>/capacity`` (pgde_interfaces/msg/EvaluatorCapacity, latched), which is
+  how evolvers learn how many goals to keep in flight on it.  Above 1, each
+  evaluation runs in one of that many worker processes (workers.py), one core each.
+- Each goal runs in an executor worker thread (MultiThreadedExecutor,
   reentrant callback group), so cancel requests and feedback keep flowing.
   Feedback is published at most every ``feedback_period_s`` (PPO reports after
   each 512-step rollout, open_loop after each rollout, i.e. well under a second).
@@ -34,11 +38,12 @@ from rclpy.signals import SignalHandlerOptions
 from rcl_interfaces.msg import ParameterDescriptor
 
 from pgde_interfaces.action import EvaluateMorphology
-from pgde_interfaces.msg import Evaluation
-from pgde_core.ros_conversion import body_from_msg
+from pgde_interfaces.msg import Evaluation, EvaluatorCapacity
+from pgde_core.ros_conversion import CAPACITY_QOS, body_from_msg, capacity_topic
 
 from .evaluation import (DEFAULT_MODE, DEFAULT_STEPS, DEFAULT_TASK, EVALUATION_MODES, Cancelled, check_task,
                          evaluate_body, warm_up)
+from .workers import WorkerPool
 
 # name -> (default, description): every parameter of the node, in one place.
 PARAMETERS = {
@@ -53,6 +58,8 @@ PARAMETERS = {
     'warm_up': (True, "Run one tiny evaluation at start, before the action is offered, so that the process's "
                       'one-time costs (imports, torch set-up: about 3 s for ppo) are not part of its first '
                       'evaluation.'),
+    'max_concurrent_goals': (1, 'Goals evaluated at once; above 1 each runs in its own worker process (a core each). '
+                                'Advertised on <action>/capacity, so evolvers keep this many goals in flight here.'),
 }
 
 
@@ -83,25 +90,41 @@ class EvaluatorNode(Node):
             raise ValueError(f'parameter task: {exc}') from None
         if p['train_steps'] < 0:
             raise ValueError(f"parameter train_steps is {p['train_steps']}; give 0 (mode default) or more")
+        if p['max_concurrent_goals'] < 1:
+            raise ValueError(f"parameter max_concurrent_goals is {p['max_concurrent_goals']}; give 1 or more")
         self.task, self.mode, self.seed_offset = p['task'], p['mode'], int(p['seed_offset'])
         self.train_steps = int(p['train_steps']) or DEFAULT_STEPS[self.mode]
         self.evaluator_name = p['evaluator_name'] or self.get_fully_qualified_name()
         self.feedback_period_s = float(p['feedback_period_s'])
-        self._busy = False
+        self.max_concurrent_goals = int(p['max_concurrent_goals'])
+        self._running = 0
         self._lock = threading.Lock()
         self._stopping = threading.Event()
-        # Set by a cancel request for the running goal.  The simulation polls it every env step, so
-        # it must be cheap: polling goal_handle.is_cancel_requested (a locked call into rcl) took
+        # goal id -> set by a cancel request for that goal.  The simulation polls it every env step,
+        # so it must be cheap: polling goal_handle.is_cancel_requested (a locked call into rcl) took
         # 4 % of an open-loop evaluation's time (py-spy profile of the node).
-        self._cancel = threading.Event()
-        warm_up_s = warm_up(self.task, self.mode) if p['warm_up'] else 0.0
+        self._cancel = {}
+        t0 = time.perf_counter()
+        self._workers = None
+        if self.max_concurrent_goals > 1:  # each worker warms up in its own process
+            self._workers = WorkerPool(self.max_concurrent_goals, self.mode, self.task if p['warm_up'] else None)
+            self._evaluate_body = self._workers.evaluate
+        else:
+            if p['warm_up']:
+                warm_up(self.task, self.mode)
+            self._evaluate_body = evaluate_body
+        warm_up_s = time.perf_counter() - t0
         self._server = ActionServer(
             self, EvaluateMorphology, '~/evaluate', execute_callback=self._execute,
             goal_callback=self._on_goal, cancel_callback=self._on_cancel,
             callback_group=ReentrantCallbackGroup(), result_timeout=RESULT_TIMEOUT_S)
+        self._capacity_pub = self.create_publisher(EvaluatorCapacity, capacity_topic(self.resolve_action_name()),
+                                                   CAPACITY_QOS)
+        self._capacity_pub.publish(EvaluatorCapacity(max_concurrent_goals=self.max_concurrent_goals))
         self.get_logger().info(
             f'{self.evaluator_name}: serving {self.resolve_action_name()} (mode {self.mode}, task {self.task}, '
-            f'{self.train_steps} steps, seed offset {self.seed_offset}; warm-up {warm_up_s:.1f} s)')
+            f'{self.train_steps} steps, seed offset {self.seed_offset}, {self.max_concurrent_goals} goal(s) at once; '
+            f'warm-up {warm_up_s:.1f} s)')
 
     def resolve_action_name(self) -> str:
         return self.resolve_service_name('~/evaluate')
@@ -109,33 +132,43 @@ class EvaluatorNode(Node):
     @property
     def busy(self) -> bool:
         with self._lock:
-            return self._busy
+            return self._running > 0
 
     def stop(self):
-        """Make a running evaluation stop at its next env step (used on shutdown)."""
+        """Make running evaluations stop at their next env step (used on shutdown)."""
         self._stopping.set()
+
+    def close(self):
+        if self._workers is not None:
+            self._workers.close()
 
     def _on_goal(self, goal):
         with self._lock:
-            if self._busy or self._stopping.is_set():
-                self.get_logger().info('goal rejected: an evaluation is already running')
+            if self._running >= self.max_concurrent_goals or self._stopping.is_set():
+                self.get_logger().info(f'goal rejected: {self._running} evaluation(s) running, '
+                                       f'max_concurrent_goals {self.max_concurrent_goals}')
                 return GoalResponse.REJECT
-            self._busy = True
-            self._cancel.clear()
+            self._running += 1
         return GoalResponse.ACCEPT
 
-    def _on_cancel(self, _goal_handle):
-        self._cancel.set()  # one goal runs at a time: it is the one to stop
+    def _cancel_event(self, goal_handle) -> threading.Event:
+        """The cancel flag of a goal, made by whichever of its execution and its cancel request comes first."""
+        with self._lock:
+            return self._cancel.setdefault(bytes(goal_handle.goal_id.uuid), threading.Event())
+
+    def _on_cancel(self, goal_handle):
+        self._cancel_event(goal_handle).set()
         return CancelResponse.ACCEPT
 
     def _execute(self, goal_handle):
         try:
-            return self._evaluate(goal_handle)
+            return self._evaluate(goal_handle, self._cancel_event(goal_handle))
         finally:
             with self._lock:
-                self._busy = False
+                self._running -= 1
+                self._cancel.pop(bytes(goal_handle.goal_id.uuid), None)
 
-    def _evaluate(self, goal_handle):
+    def _evaluate(self, goal_handle, cancel: threading.Event):
         t0 = time.perf_counter()
         goal = goal_handle.request
         ev = Evaluation(body=goal.body, task=goal.task or self.task, evaluator=self.evaluator_name,
@@ -151,12 +184,12 @@ class EvaluatorNode(Node):
                     progress=float(done) / total, steps_done=int(done), mean_return=float(mean_return)))
 
         def should_cancel():
-            return self._cancel.is_set() or self._stopping.is_set()
+            return cancel.is_set() or self._stopping.is_set()
 
         progress(0, max(steps, 1), float('nan'))
         try:
-            out = evaluate_body(body_from_msg(goal.body), ev.task, self.mode, steps, ev.seed, progress,
-                                should_cancel)
+            out = self._evaluate_body(body_from_msg(goal.body), ev.task, self.mode, steps, ev.seed, progress,
+                                      should_cancel)
         except Cancelled:
             ev.error = 'cancelled' if goal_handle.is_cancel_requested else 'evaluator is shutting down'
         except ValueError as exc:  # InvalidBodyError, unknown task, budget out of range
@@ -193,7 +226,9 @@ def main(args=None):
         print(f'evaluator: {exc}', flush=True)
         rclpy.try_shutdown()
         raise SystemExit(2)
-    executor = MultiThreadedExecutor()
+    # A thread per running goal, and two more so that goal requests (to be rejected while full), cancel
+    # requests and results keep flowing (the default, one per core, is taken by the goals on a small machine).
+    executor = MultiThreadedExecutor(num_threads=node.max_concurrent_goals + 2)
     executor.add_node(node)
     try:
         while rclpy.ok():
@@ -211,6 +246,7 @@ def main(args=None):
         while rclpy.ok() and time.monotonic() < flush_until:
             executor.spin_once(timeout_sec=SPIN_PERIOD_S)
         executor.shutdown()
+        node.close()
         node.destroy_node()
         rclpy.try_shutdown()
 

@@ -1,21 +1,25 @@
 """The evolver's ROS side of the loop's two callables: evaluators (actions) and the generator (service).
 
 ``EvaluatorPool.evaluate_batch`` is the loop's ``evaluate_batch``: it finds every server of
-``pgde_interfaces/action/EvaluateMorphology`` on the graph, keeps one goal in flight per
-evaluator, and re-sends a goal whose evaluator rejects it, stops giving feedback (killed,
-paused) or runs past its time limit.  Each candidate's result is taken once: the first result
-that arrives wins, a late one from an abandoned attempt is dropped, so nothing is evaluated
-twice in the record and nothing is lost.
+``pgde_interfaces/action/EvaluateMorphology`` on the graph, keeps as many goals in flight on each
+as that evaluator advertises on ``<action>/capacity`` (``pgde_interfaces/msg/EvaluatorCapacity``,
+transient_local; one when it publishes nothing), and re-sends a goal whose evaluator rejects it,
+stops giving feedback (killed, paused) or runs past its time limit.  Each candidate's result is
+taken once: the first result that arrives wins, a late one from an abandoned attempt is dropped,
+so nothing is evaluated twice in the record and nothing is lost.  Several threads may call
+``evaluate_batch`` at once (the bench runs many evolutions on one pool): the evaluators' slots
+are shared under a lock.
 
 ``GeneratorClient.generate`` is the loop's ``generate``: one ``generate_offspring`` call with a
 time limit; any failure raises, and the loop retries and then falls back to mutation.
 
-The node's executor must spin in another thread: these methods block, polling futures.
+The node's executor must spin in another thread: these methods block, waiting on futures.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Optional
@@ -24,15 +28,16 @@ import numpy as np
 from rclpy.action import ActionClient, get_action_names_and_types
 from rclpy.node import Node
 
-from pgde_core.ros_conversion import body_from_msg, body_to_msg
+from pgde_core.ros_conversion import CAPACITY_QOS, body_from_msg, body_to_msg, capacity_topic
 from pgde_interfaces.action import EvaluateMorphology
-from pgde_interfaces.msg import Morphology
+from pgde_interfaces.msg import EvaluatorCapacity, Morphology
 from pgde_interfaces.srv import GenerateOffspring
 
 from .loop import Candidate, EvalResult
 
 EVALUATE_ACTION_TYPE = 'pgde_interfaces/action/EvaluateMorphology'
-POLL_S = 0.002          # dispatch loop period: small against any evaluation, negligible CPU
+POLL_S = 0.002          # the generator client's wait period: small against any call, negligible CPU
+WAKE_S = 0.05           # longest sleep of a dispatch loop between events (timeouts, rediscovery)
 REDISCOVER_S = 1.0      # how often the graph is searched for new evaluators
 
 
@@ -46,19 +51,24 @@ class _Attempt:
     evaluator: str
     sent: float
     last_sign_of_life: float
-    goal_future: object
+    goal_future: object = None
     goal_handle: object = None
     result_future: object = None
+
+    def on_feedback(self, _msg):
+        self.last_sign_of_life = time.monotonic()
 
 
 @dataclass
 class _Evaluator:
     name: str
     client: ActionClient
-    busy: bool = False
+    capacity: int = 1        # goals it takes at once, as it advertises (1 until it says otherwise)
+    in_flight: int = 0
     # An evaluator that lost a goal (dead, paused, rejected) gets no goal before this time.
     resting_until: float = 0.0
     stats: Dict[str, int] = field(default_factory=lambda: {'done': 0, 'lost': 0, 'rejected': 0})
+    most_in_flight: int = 0  # the most goals it held at once (a check that its capacity is used)
 
 
 class EvaluatorPool:
@@ -79,15 +89,30 @@ class EvaluatorPool:
         self.evaluators: Dict[str, _Evaluator] = {}
         self._last_discovery = -math.inf
         self.resent_goals = 0
+        self._lock = threading.RLock()      # evaluators, their slots and statistics
+        self._waiters: List[threading.Event] = []  # one per running evaluate_batch: woken when a slot frees
 
     # -- discovery -----------------------------------------------------------------------------
     def discover(self) -> List[str]:
         """Names of the evaluators whose action server is up now (creating clients for new ones)."""
-        for name, types in get_action_names_and_types(self.node):
-            if EVALUATE_ACTION_TYPE in types and name not in self.evaluators:
-                self.evaluators[name] = _Evaluator(name, ActionClient(self.node, EvaluateMorphology, name))
-        self._last_discovery = time.monotonic()
-        return [n for n, e in self.evaluators.items() if e.client.server_is_ready()]
+        with self._lock:
+            for name, types in get_action_names_and_types(self.node):
+                if EVALUATE_ACTION_TYPE in types and name not in self.evaluators:
+                    ev = self.evaluators[name] = _Evaluator(name, ActionClient(self.node, EvaluateMorphology, name))
+                    self.node.create_subscription(EvaluatorCapacity, capacity_topic(name),
+                                                  lambda msg, ev=ev: self._on_capacity(ev, msg), CAPACITY_QOS)
+            self._last_discovery = time.monotonic()
+            return [n for n, e in self.evaluators.items() if e.client.server_is_ready()]
+
+    def _on_capacity(self, ev: _Evaluator, msg: EvaluatorCapacity):
+        with self._lock:
+            ev.capacity = max(1, int(msg.max_concurrent_goals))
+            self._wake_all()
+
+    def capacity(self) -> int:
+        """Goals the evaluators that are up now take at once, in all."""
+        with self._lock:
+            return sum(self.evaluators[n].capacity for n in self.discover())
 
     def wait_for_evaluators(self, timeout_s: float) -> List[str]:
         deadline = time.monotonic() + timeout_s
@@ -96,6 +121,18 @@ class EvaluatorPool:
             if ready or time.monotonic() >= deadline:
                 return ready
             time.sleep(0.1)
+
+    def _wake_all(self):
+        for event in self._waiters:
+            event.set()
+
+    def _free_slots(self, now: float) -> List[str]:
+        """Evaluator names, one entry per free slot, spread: a slot of each free evaluator, then a second, ..."""
+        if now - self._last_discovery > REDISCOVER_S:
+            self.discover()
+        free = {n: e.capacity - e.in_flight for n, e in sorted(self.evaluators.items())
+                if e.in_flight < e.capacity and e.resting_until <= now and e.client.server_is_ready()}
+        return [n for k in range(max(free.values(), default=0)) for n, f in free.items() if f > k]
 
     # -- evaluation ------------------------------------------------------------------------------
     def _goal(self, cand: Candidate) -> EvaluateMorphology.Goal:
@@ -123,24 +160,30 @@ class EvaluatorPool:
         results: List[Optional[EvalResult]] = [None] * len(candidates)
         pending = list(range(len(candidates)))      # indices waiting for an evaluator, in order
         attempts_made = [0] * len(candidates)
-        inflight: Dict[str, _Attempt] = {}           # evaluator name -> its attempt
+        inflight: List[_Attempt] = []
         no_evaluator_since: Optional[float] = None
+        wake = threading.Event()                     # set by every future of this call and by freed slots
+
+        finished: List[EvalResult] = []             # results to hand to on_result, outside the lock
 
         def finish(i: int, result: EvalResult):
             if results[i] is None:
                 results[i] = result
-                if on_result is not None:
-                    on_result(result)
+                finished.append(result)
 
-        def lose(att: _Attempt, why: str, rest: bool = True):
+        def release(att: _Attempt, outcome: str):
             ev = self.evaluators[att.evaluator]
-            ev.busy = False
-            ev.stats['lost'] += 1
-            if rest:
-                ev.resting_until = time.monotonic() + self.rest_s
+            ev.in_flight -= 1
+            ev.stats[outcome] += 1
+            inflight.remove(att)
+            self._wake_all()
+
+        def lose(att: _Attempt, why: str):
+            ev = self.evaluators[att.evaluator]
+            ev.resting_until = time.monotonic() + self.rest_s
+            release(att, 'lost')
             if att.goal_handle is not None:
                 att.goal_handle.cancel_goal_async()  # best effort: frees a paused evaluator later
-            del inflight[att.evaluator]
             if results[att.index] is not None:
                 return
             if attempts_made[att.index] >= self.max_attempts:
@@ -151,60 +194,67 @@ class EvaluatorPool:
                 self.log(f're-sending body {candidates[att.index].id}: {why}')
                 pending.insert(0, att.index)
 
-        while any(r is None for r in results):
-            now = time.monotonic()
-            if now - self._last_discovery > REDISCOVER_S:
-                ready = set(self.discover())
-            else:
-                ready = {n for n, e in self.evaluators.items() if e.client.server_is_ready()}
-            # Hand pending bodies to idle evaluators.
-            idle = [n for n in sorted(ready) if not self.evaluators[n].busy and self.evaluators[n].resting_until <= now]
-            while pending and idle:
-                name, i = idle.pop(0), pending.pop(0)
-                ev = self.evaluators[name]
-                attempts_made[i] += 1
-                ev.busy = True
-                inflight[name] = _Attempt(i, name, now, now, ev.client.send_goal_async(
-                    self._goal(candidates[i]), feedback_callback=self._feedback_cb(inflight, name)))
-            if pending and not inflight and not ready:
-                no_evaluator_since = no_evaluator_since or now
-                if now - no_evaluator_since > self.no_evaluator_timeout_s:
-                    raise RuntimeError(f'no evaluator on the graph for {self.no_evaluator_timeout_s:.0f} s '
-                                       f'({len(pending)} bodies waiting)')
-            else:
-                no_evaluator_since = None
-            # Advance the attempts in flight.
-            for name, att in list(inflight.items()):
-                ev = self.evaluators[name]
-                if att.goal_handle is None:
-                    if att.goal_future.done():
-                        handle = att.goal_future.result()
-                        if not handle.accepted:
-                            ev.stats['rejected'] += 1
-                            lose(att, f'{name} rejected the goal', rest=True)
-                            continue
-                        att.goal_handle, att.result_future = handle, handle.get_result_async()
-                        att.last_sign_of_life = now
-                elif att.result_future.done():
-                    ev.busy = False
-                    ev.stats['done'] += 1
-                    del inflight[name]
-                    finish(att.index, self._result(candidates[att.index], att.result_future.result().result))
-                    continue
-                if now - att.last_sign_of_life > self.feedback_timeout_s:
-                    lose(att, f'no word from {name} for {self.feedback_timeout_s:.0f} s')
-                elif self.goal_timeout_s > 0 and now - att.sent > self.goal_timeout_s:
-                    lose(att, f'{name} took longer than goal_timeout_s={self.goal_timeout_s:.0f} s')
-            time.sleep(POLL_S)
-        return results
+        def send(name: str, i: int, now: float):
+            ev = self.evaluators[name]
+            attempts_made[i] += 1
+            ev.in_flight += 1
+            ev.most_in_flight = max(ev.most_in_flight, ev.in_flight)
+            att = _Attempt(i, name, now, now)
+            att.goal_future = ev.client.send_goal_async(self._goal(candidates[i]), feedback_callback=att.on_feedback)
+            att.goal_future.add_done_callback(lambda _f: wake.set())
+            inflight.append(att)
 
-    @staticmethod
-    def _feedback_cb(inflight: Dict[str, _Attempt], name: str):
-        def on_feedback(_msg):
-            att = inflight.get(name)
-            if att is not None:
-                att.last_sign_of_life = time.monotonic()
-        return on_feedback
+        with self._lock:
+            self._waiters.append(wake)
+        try:
+            while any(r is None for r in results):
+                wake.clear()
+                now = time.monotonic()
+                with self._lock:
+                    if pending:  # hand pending bodies to free slots
+                        for name in self._free_slots(now)[:len(pending)]:
+                            send(name, pending.pop(0), now)
+                    if pending and not inflight and not any(
+                            e.client.server_is_ready() for e in self.evaluators.values()):
+                        no_evaluator_since = no_evaluator_since or now
+                        if now - no_evaluator_since > self.no_evaluator_timeout_s:
+                            raise RuntimeError(f'no evaluator on the graph for {self.no_evaluator_timeout_s:.0f} s '
+                                               f'({len(pending)} bodies waiting)')
+                    else:
+                        no_evaluator_since = None
+                    # Advance the attempts in flight.
+                    for att in list(inflight):
+                        name = att.evaluator
+                        if att.goal_handle is None:
+                            if att.goal_future.done():
+                                handle = att.goal_future.result()
+                                if not handle.accepted:
+                                    self.evaluators[name].stats['rejected'] += 1
+                                    lose(att, f'{name} rejected the goal')
+                                    continue
+                                att.goal_handle, att.result_future = handle, handle.get_result_async()
+                                att.result_future.add_done_callback(lambda _f: wake.set())
+                                att.last_sign_of_life = now
+                        elif att.result_future.done():
+                            release(att, 'done')
+                            finish(att.index, self._result(candidates[att.index], att.result_future.result().result))
+                            continue
+                        if now - att.last_sign_of_life > self.feedback_timeout_s:
+                            lose(att, f'no word from {name} for {self.feedback_timeout_s:.0f} s')
+                        elif self.goal_timeout_s > 0 and now - att.sent > self.goal_timeout_s:
+                            lose(att, f'{name} took longer than goal_timeout_s={self.goal_timeout_s:.0f} s')
+                while finished:
+                    result = finished.pop(0)
+                    if on_result is not None:
+                        on_result(result)
+                if any(r is None for r in results):
+                    wake.wait(WAKE_S)
+        finally:
+            with self._lock:
+                self._waiters.remove(wake)
+                for att in inflight:  # an exception (no evaluator) left these: give their slots back
+                    self.evaluators[att.evaluator].in_flight -= 1
+        return results
 
 
 class GeneratorClient:
