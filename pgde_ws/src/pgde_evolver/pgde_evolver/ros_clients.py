@@ -6,7 +6,10 @@ as that evaluator advertises on ``<action>/capacity`` (``pgde_interfaces/msg/Eva
 transient_local; one when it publishes nothing), and re-sends a goal whose evaluator rejects it,
 stops giving feedback (killed, paused) or runs past its time limit.  Each candidate's result is
 taken once: the first result that arrives wins, a late one from an abandoned attempt is dropped,
-so nothing is evaluated twice in the record and nothing is lost.  Several threads may call
+so nothing is evaluated twice in the record and nothing is lost.  An evaluator whose answer says
+it cannot serve the task (an error starting with ``Evaluation.ERROR_UNKNOWN_TASK``) gets no more
+goals and the body goes elsewhere; when no evaluator that is up can serve the task, the batch
+raises TaskNotServedError at once.  Several threads may call
 ``evaluate_batch`` at once (the bench runs many evolutions on one pool): the evaluators' slots
 are shared under a lock.
 
@@ -30,7 +33,7 @@ from rclpy.node import Node
 
 from pgde_core.ros_conversion import CAPACITY_QOS, body_from_msg, body_to_msg, capacity_topic
 from pgde_interfaces.action import EvaluateMorphology
-from pgde_interfaces.msg import EvaluatorCapacity, Morphology
+from pgde_interfaces.msg import Evaluation, EvaluatorCapacity, Morphology
 from pgde_interfaces.srv import GenerateOffspring
 
 from .loop import Candidate, EvalResult
@@ -39,6 +42,10 @@ EVALUATE_ACTION_TYPE = 'pgde_interfaces/action/EvaluateMorphology'
 POLL_S = 0.002          # the generator client's wait period: small against any call, negligible CPU
 WAKE_S = 0.05           # longest sleep of a dispatch loop between events (timeouts, rediscovery)
 REDISCOVER_S = 1.0      # how often the graph is searched for new evaluators
+
+
+class TaskNotServedError(RuntimeError):
+    """Every evaluator on the graph answered that it cannot serve the run's task."""
 
 
 class GeneratorError(RuntimeError):
@@ -69,6 +76,7 @@ class _Evaluator:
     resting_until: float = 0.0
     stats: Dict[str, int] = field(default_factory=lambda: {'done': 0, 'lost': 0, 'rejected': 0})
     most_in_flight: int = 0  # the most goals it held at once (a check that its capacity is used)
+    refuses_task: str = ''   # its error when it cannot serve the pool's task: it gets no more goals
 
 
 class EvaluatorPool:
@@ -131,8 +139,19 @@ class EvaluatorPool:
         if now - self._last_discovery > REDISCOVER_S:
             self.discover()
         free = {n: e.capacity - e.in_flight for n, e in sorted(self.evaluators.items())
-                if e.in_flight < e.capacity and e.resting_until <= now and e.client.server_is_ready()}
+                if e.in_flight < e.capacity and e.resting_until <= now and not e.refuses_task
+                and e.client.server_is_ready()}
         return [n for k in range(max(free.values(), default=0)) for n, f in free.items() if f > k]
+
+    def _refuses_task(self, name: str, error: str):
+        """``name`` answered that it cannot serve the task: it gets no more goals, and when no
+        evaluator that is up can serve it, the run stops here rather than record only failures."""
+        self.evaluators[name].refuses_task = error
+        self.log(f'{name} cannot serve task {self.task!r}: {error}')
+        up = [e for e in self.evaluators.values() if e.client.server_is_ready()]
+        if all(e.refuses_task for e in up):
+            raise TaskNotServedError(f'no evaluator on the graph can serve task {self.task!r}: '
+                                     + '; '.join(f'{e.name}: {e.refuses_task}' for e in up))
 
     # -- evaluation ------------------------------------------------------------------------------
     def _goal(self, cand: Candidate) -> EvaluateMorphology.Goal:
@@ -236,8 +255,14 @@ class EvaluatorPool:
                                 att.result_future.add_done_callback(lambda _f: wake.set())
                                 att.last_sign_of_life = now
                         elif att.result_future.done():
-                            release(att, 'done')
-                            finish(att.index, self._result(candidates[att.index], att.result_future.result().result))
+                            result = self._result(candidates[att.index], att.result_future.result().result)
+                            refused = result.error.startswith(Evaluation.ERROR_UNKNOWN_TASK)
+                            release(att, 'rejected' if refused else 'done')
+                            if refused:
+                                self._refuses_task(name, result.error)
+                                pending.insert(0, att.index)  # another evaluator may serve the task
+                            else:
+                                finish(att.index, result)
                             continue
                         if now - att.last_sign_of_life > self.feedback_timeout_s:
                             lose(att, f'no word from {name} for {self.feedback_timeout_s:.0f} s')

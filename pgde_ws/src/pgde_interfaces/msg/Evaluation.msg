@@ -1,5 +1,10 @@
 # The outcome of evaluating one body on one task.
 
+# How error starts when the evaluator cannot serve the task at all (an unknown task id), whatever
+# the body: the evolver then sends that evaluator no more goals of the task, gives the body to
+# another evaluator, and stops the run with this error when no evaluator on the graph serves it.
+string ERROR_UNKNOWN_TASK="unknown task"
+
 # The body that was evaluated.
 Morphology body
 # Task id, e.g. "pgde/Walker-v0".

@@ -14,9 +14,11 @@ float64[] population_fitness
 Evaluation[] offspring
 # Best body of the population.
 Morphology best
-# b(g): best fitness in the population (eq. 9).
+# b(g): best fitness in the population (eq. 9).  Selection keeps the best mu of parents and
+# offspring, so this is also the best fitness found so far: plot it over index for the best-so-far
+# curve (NaN until an evaluation succeeds).
 float64 best_fitness
-# Mean fitness of the population.
+# Mean fitness of the population (NaN while it is empty).
 float64 mean_fitness
 # Delta(g) = b(g) - b(g-k) (eq. 10); NaN while g < k.
 float64 delta
