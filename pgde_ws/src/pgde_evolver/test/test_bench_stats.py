@@ -1,0 +1,110 @@
+"""bench_stats on small hand-made data, against answers computed here another way: the exact
+Mann-Whitney p by enumerating every split of the pooled values, the bootstrap interval against the
+exact bootstrap distribution (every one of the 5^5 resamples), the area under hand-drawn curves."""
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from pgde_evolver import bench_stats
+
+
+def u_statistic(a, b):
+    """Mann-Whitney U of a: pairs where a wins, ties counted half."""
+    return sum((x > y) + 0.5 * (x == y) for x in a for y in b)
+
+
+def enumerated_p(a, b):
+    """P(U >= U_observed) over every way of splitting the pooled values into groups of len(a), len(b)."""
+    pooled, observed = list(a) + list(b), u_statistic(a, b)
+    splits = list(itertools.combinations(range(len(pooled)), len(a)))
+    at_least = 0
+    for chosen in splits:
+        left = [pooled[i] for i in chosen]
+        right = [pooled[i] for i in range(len(pooled)) if i not in chosen]
+        at_least += u_statistic(left, right) >= observed - 1e-12
+    return at_least / len(splits)
+
+
+def test_fully_separated_five_vs_five_is_one_in_252():
+    a, b = [6.0, 7.0, 8.0, 9.0, 10.0], [1.0, 2.0, 3.0, 4.0, 5.0]
+    assert bench_stats.greater_p_value(a, b) == pytest.approx(1 / 252)
+    assert bench_stats.greater_p_value(b, a) == pytest.approx(1.0)  # one-sided: the other way is no evidence
+
+
+@pytest.mark.parametrize('a, b', [
+    ([6.0, 7.0, 8.0, 9.0, 4.5], [5.0, 1.0, 2.0, 3.0, 4.0]),   # one swap: U = 24
+    ([2.0, 4.0, 6.0, 8.0, 10.0], [1.0, 3.0, 5.0, 7.0, 9.0]),  # interleaved: U = 15
+    ([3.0, 3.0, 5.0, 6.0, 7.0], [1.0, 2.0, 3.0, 3.0, 4.0]),   # ties across the groups (a shared initial best)
+    ([2.0, 2.0, 2.0, 2.0, 2.0], [2.0, 2.0, 2.0, 2.0, 2.0]),   # all tied: no evidence at all
+    ([1.0, 5.0, 9.0], [2.0, 3.0, 4.0]),                       # 3 vs 3
+])
+def test_exact_p_matches_enumeration_of_every_split(a, b):
+    assert bench_stats.greater_p_value(a, b) == pytest.approx(enumerated_p(a, b))
+
+
+def test_one_swap_by_hand():
+    # U = 24 of 25: only the fully separated split (U = 25) and this one reach it: 2 of 252.
+    assert bench_stats.greater_p_value([6, 7, 8, 9, 4.5], [5, 1, 2, 3, 4]) == pytest.approx(2 / 252)
+
+
+def test_bad_samples_are_refused():
+    with pytest.raises(ValueError, match='both sides'):
+        bench_stats.greater_p_value([], [1.0])
+    with pytest.raises(ValueError, match='finite'):
+        bench_stats.greater_p_value([1.0, math.nan], [0.0, 1.0])
+
+
+def exact_bootstrap_quantiles(values, confidence=0.95):
+    means = np.array([np.mean(r) for r in itertools.product(values, repeat=len(values))])
+    tail = (1 - confidence) / 2
+    return np.quantile(means, tail), np.quantile(means, 1 - tail)
+
+
+def test_bootstrap_interval_is_close_to_the_exact_bootstrap_distribution():
+    values = [1.0, 2.13, 2.5, 4.07, 7.31]
+    low, high = bench_stats.bootstrap_interval(values)
+    exact_low, exact_high = exact_bootstrap_quantiles(values)
+    spread = max(values) - min(values)
+    assert abs(low - exact_low) < 0.03 * spread and abs(high - exact_high) < 0.03 * spread
+    assert low < np.mean(values) < high
+    assert bench_stats.bootstrap_interval(values) == (low, high)  # seeded: the same interval every time
+    # The seed is used: on a sample whose resampled means are not on a coarse grid it moves the interval.
+    many = list(np.random.default_rng(3).normal(size=12))
+    assert bench_stats.bootstrap_interval(many, seed=1) != bench_stats.bootstrap_interval(many)
+
+
+def test_bootstrap_interval_of_equal_values_and_of_one_value():
+    assert bench_stats.bootstrap_interval([3.0] * 5) == (3.0, 3.0)
+    assert all(math.isnan(x) for x in bench_stats.bootstrap_interval([3.0]))
+
+
+def test_area_under_best_so_far_curve():
+    assert bench_stats.area_under_curve([1.0, 1.0, 3.0, 3.0], 4) == pytest.approx(2.0)
+    # the curve after the budget is not counted
+    assert bench_stats.area_under_curve([1.0, 1.0, 3.0, 3.0, 9.0], 4) == pytest.approx(2.0)
+    # failures before the first success count as the first success: (2 + 2 + 2 + 4) / 4
+    assert bench_stats.area_under_curve([math.nan, 2.0, 2.0, 4.0], 4) == pytest.approx(2.5)
+    assert math.isnan(bench_stats.area_under_curve([1.0, 2.0], 4))  # an unfinished run
+    assert math.isnan(bench_stats.area_under_curve([math.nan] * 4, 4))
+    with pytest.raises(ValueError, match='budget'):
+        bench_stats.area_under_curve([1.0], 0)
+
+
+def test_verdicts():
+    separated = bench_stats.compare([6, 7, 8, 9, 10], [1, 2, 3, 4, 5])
+    assert separated.verdict == bench_stats.HOLDS and separated.difference == pytest.approx(5.0)
+    # 3 vs 3 fully separated: p = 1/20 = 0.05, not below 0.05
+    three = bench_stats.compare([4, 5, 6], [1, 2, 3])
+    assert three.p_value == pytest.approx(0.05) and three.verdict == bench_stats.HOLDS_NOT_SIGNIFICANT
+    assert bench_stats.compare([1, 2, 3, 4, 5], [6, 7, 8, 9, 10]).verdict == bench_stats.DOES_NOT_HOLD
+    tied = bench_stats.compare([2, 2, 2], [2, 2, 2])  # equal means: the ordering (>=) holds, with no evidence
+    assert tied.verdict == bench_stats.HOLDS_NOT_SIGNIFICANT and tied.p_value == pytest.approx(1.0)
+
+
+def test_summary_of_seeds():
+    s = bench_stats.Summary.of([1.0, 2.0, 3.0])
+    assert s.values == (1.0, 2.0, 3.0) and s.mean == pytest.approx(2.0) and s.std == pytest.approx(1.0)
+    assert 1.0 <= s.low < 2.0 < s.high <= 3.0
