@@ -1,6 +1,6 @@
 """`ros2 run pgde_evolver bench`: the paper's comparison (Table I) and ablation (Table II), one command.
 
-    bench --preset quick|paper|<path.yaml> [--out DIR] [--workers N] [--json]
+    bench --preset quick|standard|ppo-small|paper|<path.yaml> [--out DIR] [--workers N] [--json]
           [--methods M ...] [--tasks T ...] [--seeds S ...] [--sweep-pm 0.3,0.5,0.7] [--sweep-eps-eta]
           [--report-dir DIR] [--report-only]
 
@@ -39,7 +39,7 @@ import yaml
 
 from .config import METHODS, EvolutionConfig
 
-PRESETS = ('quick', 'paper')
+PRESETS = ('quick', 'standard', 'ppo-small', 'paper')
 TASK_PREFIX = 'pgde/'
 # Parameters that name a run rather than define it: a bag differing only in these is the same run.
 NAMING_PARAMETERS = ('run_id', 'record_dir')
@@ -393,7 +393,7 @@ def _parser():
     p = argparse.ArgumentParser(prog='bench', description=__doc__.split('\n\n')[0],
                                 epilog='In-process only: for ROS-evaluator parallelism run the evolver node per run '
                                        '(see docs/bench.md).')
-    p.add_argument('--preset', default='quick', help='quick, paper, or a path to a preset YAML (default quick)')
+    p.add_argument('--preset', default='quick', help=f'{", ".join(PRESETS)}, or a path to a preset YAML (default quick)')
     p.add_argument('--out', default='bench-runs', help='bags go to OUT/<task>/<method>/seed<k>.mcap')
     p.add_argument('--workers', type=int, default=None, help='processes (default: the preset\'s, else one per core)')
     p.add_argument('--json', action='store_true', help='print {"task": {"method": [best per seed]}} as the last line')

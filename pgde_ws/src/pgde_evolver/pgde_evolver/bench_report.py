@@ -1,20 +1,26 @@
 """Tables and plots of a bench, from its bags only (``bench --report-only`` redraws them).
 
 Writes to the report folder:
-    tables.md            Table I (comparison), Table II (ablation), per-seed values, the ordering check
-                         (pgde >= cdmeo >= ga >= random per task), the sweeps' tables, and how it was made
+    tables.md            Table I (comparison), Table II (ablation), their statistics (per-seed values,
+                         bootstrap intervals, area under the best-so-far curve), the ordering check
+                         (pgde >= cdmeo >= ga >= random per task, with one-sided Mann-Whitney p-values),
+                         the sweeps' tables, per-seed values, and how it was made
     summary.json         {"task": {"method": [best fitness per seed, seeds in increasing order]}}
-    curves_<task>.png    best-so-far fitness vs evaluations: mean over seeds, band = min..max over seeds
+    statistics.json      the statistics of tables.md: per task and method, per metric, the values per
+                         seed, mean, std and bootstrap interval; the ordering check's comparisons
+    curves_<task>.png    best-so-far fitness vs evaluations: mean over seeds, band = mean +- std
     pm_<task>.png        p_m per generation of every adaptive run (eq. 11)
     sweep_pm.png         Fig. 3: best fitness vs fixed p_m per task, adaptive PGDE as a reference line
     sweep_eps_eta_<task>.png  Fig. 4: mean best fitness over the epsilon x eta grid
 
 "best fitness" of a run is the best fitness of its final population (= best ever evaluated,
-selection being elitist).  mean(std): over seeds, std with ddof=1 (0 for one seed).
+selection being elitist).  mean(std): over seeds, std with ddof=1 (0 for one seed).  The
+statistics themselves are in bench_stats.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -22,10 +28,12 @@ import platform
 import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional
 
 import numpy as np
 
+from . import bench_stats
+from .bench_stats import mean_std
 from .config import METHODS
 
 # The ordering the issue asks about: each method at least as good as the next (mean best fitness).
@@ -33,6 +41,8 @@ from .config import METHODS
 ORDER = ('pgde', 'cdmeo', 'ga', 'random')
 # Vertical offset between the seeds' p_m lines (p_m moves in steps of eta = 0.1).
 PM_PLOT_OFFSET = 0.01
+# What a run is measured by: the final best fitness, and the sample efficiency of the search.
+METRICS = {'best': 'final best fitness', 'auc': 'area under the best-so-far curve / budget'}
 TITLES = {'random': 'Random', 'ga': 'GA', 'cppn-neat': 'CPPN-NEAT', 'cdmeo': 'CDMEO', 'pgde': 'PGDE',
           'pgde-no-conf': 'PGDE w/o Conf.',
           'pgde-fixed-ratio': 'PGDE w/o Adaptive Ratio', 'pgde-binary': 'PGDE w/o Soft Pref.'}
@@ -58,6 +68,10 @@ class RunRecord:
     @property
     def complete(self) -> bool:
         return self.evaluations >= self.budget
+
+    @property
+    def auc(self) -> float:
+        return bench_stats.area_under_curve(self.curve, self.budget)
 
 
 def record_of(bag: Path) -> Optional[RunRecord]:
@@ -105,25 +119,21 @@ def collect(out: Path, specs) -> Dict[tuple, RunRecord]:
     return records
 
 
-def _values(records, task, label) -> List[float]:
-    return [records[k].best for k in sorted(k for k in records if k[0] == task and k[1] == label)]
-
-
-def _mean_std(v: Sequence[float]):
-    v = np.asarray(v, dtype=float)
-    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
+def _values(records, task, label, metric='best') -> List[float]:
+    """The metric (a METRICS key) of each run of the cell, seeds ascending."""
+    return [getattr(records[k], metric) for k in sorted(k for k in records if k[0] == task and k[1] == label)]
 
 
 def _title(label: str) -> str:
     return TITLES.get(label, label)
 
 
-def comparison_table(records, tasks, labels, caption: str) -> str:
-    """Markdown table: rows tasks, columns methods, mean(std) of the best fitness, best mean in bold."""
+def comparison_table(records, tasks, labels, caption: str, metric='best') -> str:
+    """Markdown table: rows tasks, columns methods, mean(std) of the metric, best mean in bold."""
     lines = [caption, '', '| Task | ' + ' | '.join(_title(m) for m in labels) + ' |',
              '|---|' + '---:|' * len(labels)]
     for task in tasks:
-        stats = {m: _mean_std(_values(records, task, m)) for m in labels if _values(records, task, m)}
+        stats = {m: mean_std(_values(records, task, m, metric)) for m in labels if _values(records, task, m, metric)}
         top = max((s[0] for s in stats.values()), default=None)
         cells = []
         for m in labels:
@@ -131,7 +141,7 @@ def comparison_table(records, tasks, labels, caption: str) -> str:
                 cells.append('-')
                 continue
             mean, std = stats[m]
-            n = len(_values(records, task, m))
+            n = len(_values(records, task, m, metric))
             text = f'{mean:.2f}({std:.2f})' + ('' if n == _expected(records, task) else f' n={n}')
             cells.append(f'**{text}**' if mean == top else text)
         lines.append(f'| {task} | ' + ' | '.join(cells) + ' |')
@@ -189,24 +199,113 @@ def diagnostics_table(records, tasks, labels) -> str:
     return '\n'.join(lines)
 
 
-def ordering_check(records, tasks) -> str:
-    """Per task: is mean(pgde) >= mean(cdmeo) >= mean(ga) >= mean(random)?  Each link, with the spread."""
+def summaries(records, tasks, labels, metric) -> Dict[str, Dict[str, bench_stats.Summary]]:
+    """{task: {method: Summary over its seeds}} of one metric, for the cells that have runs."""
+    return {task: {m: bench_stats.Summary.of(_values(records, task, m, metric))
+                   for m in labels if _values(records, task, m, metric)} for task in tasks}
+
+
+def _fmt_interval(s: bench_stats.Summary) -> str:
+    return '-' if not math.isfinite(s.low) else f'[{s.low:.2f}, {s.high:.2f}]'
+
+
+def statistics_table(records, tasks, labels, metric) -> str:
+    """Per task and method: the metric per seed, mean(std) and the bootstrap interval of the mean."""
+    lines = ['| Task | Method | n | per seed (seeds ascending) | mean(std) '
+             f'| bootstrap {bench_stats.CONFIDENCE:.0%} interval of the mean |', '|---|---|---:|---|---:|---:|']
+    for task, cells in summaries(records, tasks, labels, metric).items():
+        for m, s in cells.items():
+            lines.append(f'| {task} | {_title(m)} | {len(s.values)} | ' + ', '.join(f'{v:.3f}' for v in s.values)
+                         + f' | {s.mean:.2f}({s.std:.2f}) | {_fmt_interval(s)} |')
+    return '\n'.join(lines)
+
+
+def _link(a: str, b: str) -> str:
+    return f'{a}>={b}'
+
+
+def orderings(records, tasks, metric) -> Dict[str, Dict[str, bench_stats.Comparison]]:
+    """{task: {'pgde>=cdmeo': Comparison, ...}}: each link of ORDER whose two methods ran on the task."""
+    result = {}
+    for task in tasks:
+        values = {m: _values(records, task, m, metric) for m in ORDER}
+        links = {_link(a, b): bench_stats.compare(values[a], values[b])
+                 for a, b in zip(ORDER, ORDER[1:]) if values[a] and values[b]}
+        if links:
+            result[task] = links
+    return result
+
+
+def _chain_verdict(links: Dict[str, bench_stats.Comparison]) -> str:
+    """The whole chain holds when every link holds; holds, not significant when every mean is in order."""
+    if len(links) < len(ORDER) - 1:
+        return '-'  # a method of the chain did not run
+    verdicts = {c.verdict for c in links.values()}
+    for verdict in (bench_stats.DOES_NOT_HOLD, bench_stats.HOLDS_NOT_SIGNIFICANT):
+        if verdict in verdicts:
+            return verdict
+    return bench_stats.HOLDS
+
+
+def ordering_check(records, tasks, metric='best') -> str:
+    """Per task: does mean(pgde) >= mean(cdmeo) >= mean(ga) >= mean(random) hold, and is each link significant?"""
     lines = ['| Task | ' + ' | '.join(f'{_title(a)} >= {_title(b)}' for a, b in zip(ORDER, ORDER[1:]))
              + ' | whole chain |', '|---|' + ':---:|' * len(ORDER)]
-    for task in tasks:
-        stats = {m: _mean_std(_values(records, task, m)) for m in ORDER if _values(records, task, m)}
-        if len(stats) < len(ORDER):
-            continue
-        links = []
-        for a, b in zip(ORDER, ORDER[1:]):
-            (ma, sa), (mb, sb) = stats[a], stats[b]
-            verdict = 'yes' if ma >= mb else 'no'
-            # within one std of either side: the seeds do not separate the two
-            close = abs(ma - mb) < max(sa, sb)
-            links.append(f'{verdict} ({ma - mb:+.2f}' + (', within 1 std)' if close else ')'))
-        chain = all(stats[a][0] >= stats[b][0] for a, b in zip(ORDER, ORDER[1:]))
-        lines.append(f'| {task} | ' + ' | '.join(links) + f' | {"yes" if chain else "no"} |')
+    for task, links in orderings(records, tasks, metric).items():
+        cells = [f'{c.verdict} ({c.difference:+.2f}, p={c.p_value:.3f})' if c else '-'
+                 for c in (links.get(_link(a, b)) for a, b in zip(ORDER, ORDER[1:]))]
+        lines.append(f'| {task} | ' + ' | '.join(cells) + f' | {_chain_verdict(links)} |')
     return '\n'.join(lines)
+
+
+def statistics_json(records, groups) -> dict:
+    """statistics.json: {'settings', 'tasks': {task: {method: {metric: Summary}}}, 'ordering': {metric: ...}}.
+
+    ``groups``: {'comparison' | 'ablation': (tasks, methods)} of the tables that the bench ran."""
+    tasks = {}
+    for group_tasks, methods in groups.values():
+        for metric in METRICS:
+            for task, cells in summaries(records, group_tasks, methods, metric).items():
+                for m, s in cells.items():
+                    tasks.setdefault(task, {}).setdefault(m, {})[metric] = dataclasses.asdict(s)
+    comparison_tasks = groups.get('comparison', ([], []))[0]
+    return {'settings': {'bootstrap': 'percentile', 'resamples': bench_stats.BOOTSTRAP_RESAMPLES,
+                         'seed': bench_stats.BOOTSTRAP_SEED, 'confidence': bench_stats.CONFIDENCE,
+                         'test': 'one-sided Mann-Whitney U, exact', 'significance': bench_stats.SIGNIFICANCE,
+                         'metrics': METRICS},
+            'tasks': tasks,
+            'ordering': {metric: {task: {link: dataclasses.asdict(c) for link, c in links.items()}
+                                  for task, links in orderings(records, comparison_tasks, metric).items()}
+                         for metric in METRICS}}
+
+
+def _finite_or_none(value):
+    """The value with NaN and infinities as None, so that statistics.json is strict JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_or_none(v) for v in value]
+    return value
+
+
+STATISTICS_NOTE = (
+    f'Statistics (pgde_evolver/bench_stats.py, scipy.stats): the bootstrap interval is the percentile '
+    f'{bench_stats.CONFIDENCE:.0%} interval of the mean over seeds from {bench_stats.BOOTSTRAP_RESAMPLES} '
+    f'resamples (generator seed {bench_stats.BOOTSTRAP_SEED}); with few seeds it is narrower than the true '
+    'uncertainty. The area under the best-so-far curve is the mean, over the budget\'s evaluations, of the '
+    'best fitness found so far (the area under that step curve divided by the budget, in fitness units): '
+    'it rewards finding good bodies early, not only finding them.')
+ORDERING_NOTE = (
+    'Each link: "holds" = the mean of the left method is at least the right one\'s and a one-sided '
+    'Mann-Whitney U test (exact, ties included; H1: the left method\'s runs tend to be larger) gives p < '
+    f'{bench_stats.SIGNIFICANCE}; "holds, not significant" = the means are in that order but p >= '
+    f'{bench_stats.SIGNIFICANCE}; "does not hold" = the left mean is smaller. In brackets: the difference of the '
+    'means and p. With n seeds on each side the smallest possible p is 1/C(2n, n): 1/252 = 0.004 for 5 vs 5, '
+    '1/20 = 0.05 for 3 vs 3 (so 3 seeds can never be significant). The whole chain: "holds" when every link '
+    'holds, "holds, not significant" when every mean is in order, else "does not hold"; "-" where a method '
+    'did not run. No correction for the three tests per task.')
 
 
 # ---------------------------------------------------------------------------------------------
@@ -231,14 +330,15 @@ def plot_curves(records, task, labels, path) -> bool:
         n = min(len(c) for c in curves)
         stack = np.stack([c[:n] for c in curves])
         x = np.arange(1, n + 1)
-        with np.errstate(all='ignore'):
+        with np.errstate(all='ignore'):  # NaN before a seed's first successful evaluation
             mean = np.nanmean(stack, axis=0)
+            std = np.nanstd(stack, axis=0, ddof=1) if len(curves) > 1 else np.zeros_like(mean)
         line, = ax.plot(x, mean, label=f'{_title(m)} (n={len(curves)})')
-        ax.fill_between(x, np.nanmin(stack, axis=0), np.nanmax(stack, axis=0), color=line.get_color(), alpha=0.15)
+        ax.fill_between(x, mean - std, mean + std, color=line.get_color(), alpha=0.15)
         drawn = True
     ax.set_xlabel('fitness evaluations')
     ax.set_ylabel('best-so-far fitness')
-    ax.set_title(f'{task}: mean over seeds, band = min..max')
+    ax.set_title(f'{task}: mean over seeds, band = mean +- std (ddof=1)')
     ax.grid(alpha=0.3)
     if drawn:
         ax.legend(fontsize=8)
@@ -421,25 +521,31 @@ def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str 
           f'sum of the runs\' own wall times: {_fmt_duration(run_wall)}',
           f'- finished runs: {len(records)} of {len(specs)}',
           '', 'Best fitness = best of the final population. mean(std) over seeds, std with ddof=1; '
-              'bold = best mean of the row; "n=k" marks a cell with fewer seeds than the row\'s others.', '']
+              'bold = best mean of the row; "n=k" marks a cell with fewer seeds than the row\'s others.', '',
+          STATISTICS_NOTE, '']
 
-    tasks, methods = _group_cells(preset, 'comparison', specs)
-    if tasks and methods:
-        md += [comparison_table(records, tasks, methods, '## Table I: comparison (mean(std) of best fitness)'), '']
-        check = ordering_check(records, tasks)
-        if check.count('\n') > 1:  # a row for at least one task with all four methods
-            md += ['### Ordering check: mean best fitness, PGDE >= CDMEO >= GA >= Random', '',
-                   'Each link: yes/no and the difference of the means; "within 1 std" when the gap is smaller '
-                   'than the larger of the two seed spreads (the seeds do not separate the two).', '', check, '']
+    table_groups = {}
+    for group, table, name, plot_prefix in (('comparison', 'Table I', 'comparison', 'curves_'),
+                                            ('ablation', 'Table II', 'ablation', 'curves_ablation_')):
+        tasks, methods = _group_cells(preset, group, specs)
+        if not (tasks and methods):
+            continue
+        table_groups[group] = (tasks, methods)
+        for metric in METRICS:
+            md += [comparison_table(records, tasks, methods, f'## {table}: {name} (mean(std) of the {METRICS[metric]})',
+                                    metric), '']
+            check = ordering_check(records, tasks, metric) if group == 'comparison' else ''
+            if check.count('\n') > 1:  # a row for at least one task with two neighbours of the chain
+                md += [f'### Ordering check on the {METRICS[metric]}: PGDE >= CDMEO >= GA >= Random', '',
+                       ORDERING_NOTE, '', check, '']
+            md += [f'### {table}, {METRICS[metric]}: per seed, with a bootstrap interval of the mean', '',
+                   statistics_table(records, tasks, methods, metric), '']
         for task in tasks:
-            if plot_curves(records, task, methods, report_dir / f'curves_{task}.png'):
-                files.append(f'curves_{task}.png')
-    tasks, methods = _group_cells(preset, 'ablation', specs)
-    if tasks and methods:
-        md += [comparison_table(records, tasks, methods, '## Table II: ablation (mean(std) of best fitness)'), '']
-        for task in tasks:
-            if plot_curves(records, task, methods, report_dir / f'curves_ablation_{task}.png'):
-                files.append(f'curves_ablation_{task}.png')
+            if plot_curves(records, task, methods, report_dir / f'{plot_prefix}{task}.png'):
+                files.append(f'{plot_prefix}{task}.png')
+    (report_dir / 'statistics.json').write_text(json.dumps(_finite_or_none(statistics_json(records, table_groups)),
+                                                           indent=1) + '\n')
+    files.append('statistics.json')
     for task in order:
         task_labels = [lab for lab in labels if any(k[0] == task and k[1] == lab for k in records)]
         if plot_pm(records, task, task_labels, report_dir / f'pm_{task}.png'):
@@ -455,14 +561,14 @@ def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str 
                                      key=lambda cell: cell[1]):
                 v = _values(records, task, label)
                 if v:
-                    points.append((p_m,) + _mean_std(v))
+                    points.append((p_m,) + mean_std(v))
                     table.append(f'| {task} | {p_m:g} | {points[-1][1]:.2f}({points[-1][2]:.2f}) | {len(v)} |')
             adaptive = _values(records, task, 'pgde')
             if adaptive:
-                table.append(f'| {task} | adaptive (PGDE) | {_mean_std(adaptive)[0]:.2f}({_mean_std(adaptive)[1]:.2f})'
+                table.append(f'| {task} | adaptive (PGDE) | {mean_std(adaptive)[0]:.2f}({mean_std(adaptive)[1]:.2f})'
                              f' | {len(adaptive)} |')
             if points:
-                rows[task] = (sorted(points), _mean_std(adaptive) if adaptive else None)
+                rows[task] = (sorted(points), mean_std(adaptive) if adaptive else None)
         if rows:
             plot_sweep_pm(rows, report_dir / 'sweep_pm.png')
             files.append('sweep_pm.png')

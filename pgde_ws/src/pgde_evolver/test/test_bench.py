@@ -87,6 +87,28 @@ def test_tiny_bench_writes_tables_plots_json_then_resumes_nothing(tiny, capsys):
     for name in ('curves_Walker-v0.png', 'pm_Walker-v0.png'):
         assert is_png(out / 'report' / name)
 
+    # The statistics: per seed, bootstrap interval, the area under the best-so-far curve computed here from the bag.
+    assert '## Table I: comparison (mean(std) of the area under the best-so-far curve / budget)' in tables
+    assert '| Task | Method | n | per seed (seeds ascending) | mean(std) | bootstrap 95% interval of the mean |' \
+        in tables
+    statistics = json.loads((out / 'report' / 'statistics.json').read_text())
+    assert statistics['settings']['resamples'] == 10_000
+    for method, values in summary['Walker-v0'].items():
+        cell = statistics['tasks']['Walker-v0'][method]
+        assert cell['best']['values'] == pytest.approx(values)
+        assert cell['best']['low'] <= cell['best']['mean'] <= cell['best']['high']
+        areas = []
+        for seed in range(2):
+            fitness = [r.fitness if r.ok else -math.inf for g in read_run(out / 'Walker-v0' / method /
+                                                                         f'seed{seed}.mcap').summaries
+                       for r in g.offspring]
+            areas.append(np.mean(np.maximum.accumulate(fitness)[:8]))
+        assert cell['auc']['values'] == pytest.approx(areas)
+        row = next(l for l in tables.splitlines() if l.startswith(f'| Walker-v0 | {bench_report._title(method)} | 2 | '
+                                                                  + ', '.join(f'{a:.3f}' for a in areas)))
+        assert row.endswith(f'| [{cell["auc"]["low"]:.2f}, {cell["auc"]["high"]:.2f}] |')
+    assert statistics['ordering'] == {'best': {}, 'auc': {}}  # no random and no CDMEO: no ordering to check
+
     bags = {p: p.stat().st_mtime_ns for p in out.rglob('*.mcap')}
     code, lines = run_main(capsys, '--preset', preset, '--out', out, '--weights', weights, '--json')
     assert code == 0
@@ -161,7 +183,8 @@ def test_run_specs_dedupe_sweeps_and_filters():
     assert [(s.task, s.label, s.seed) for s in only] == [('Walker-v0', 'ga', 7)]
 
 
-@pytest.mark.parametrize('name, runs', [('quick', 39), ('paper', (9 * 5 + 4 * 3) * 5)])
+@pytest.mark.parametrize('name, runs', [('quick', 39), ('standard', (3 * 5 + 2 * 3) * 5), ('ppo-small', 3 * 3),
+                                        ('paper', (9 * 5 + 4 * 3) * 5)])
 def test_presets_give_valid_configs(name, runs, tmp_path):
     preset = bench.load_preset(name)
     specs = bench.run_specs(preset)
@@ -169,10 +192,19 @@ def test_presets_give_valid_configs(name, runs, tmp_path):
     for spec in specs:
         config = bench.run_config(preset, spec, tmp_path)
         assert config.method == spec.method and config.task == 'pgde/' + spec.task
+    budgets = {s.task: bench.run_config(preset, s, tmp_path).budget for s in specs}
     if name == 'paper':
-        budgets = {s.task: bench.run_config(preset, s, tmp_path).budget for s in specs}
         assert sorted(set(budgets.values())) == [100, 150, 200]
         assert len(budgets) == 9 and sorted(preset['seeds']) == [0, 1, 2, 3, 4]
+    if name == 'standard':  # the paper's protocol on one task per difficulty, open-loop fitness
+        assert budgets == {'Pusher-v0': 100, 'UpStepper-v0': 150, 'PlatformJumper-v0': 200}
+        assert preset['seeds'] == [0, 1, 2, 3, 4] and preset['evaluator']['mode'] == 'open_loop'
+        config = bench.run_config(preset, specs[0], tmp_path)
+        assert (config.population_size, config.offspring_per_generation) == (10, 10)
+        assert {s.label for s in specs} == {'random', 'ga', 'cppn-neat', 'cdmeo', 'pgde', 'pgde-no-conf',
+                                            'pgde-fixed-ratio', 'pgde-binary'}
+    if name == 'ppo-small':
+        assert preset['evaluator']['mode'] == 'ppo' and {s.label for s in specs} == {'ga', 'cdmeo', 'pgde'}
 
 
 def test_bad_preset_is_named(tmp_path, capsys):
@@ -196,14 +228,31 @@ def _record(best, p_m=(0.5, 0.5, 0.6)):
 
 def test_ordering_check_and_sweep_plots(tmp_path):
     records = {}
-    for seed in (0, 1, 2):
+    for seed in range(5):
         for m, base in (('pgde', 3.0), ('cdmeo', 2.0), ('ga', 2.5), ('random', 1.0)):
             records[('T', m, seed)] = _record(base + 0.1 * seed)
-    text = bench_report.ordering_check(records, ['T'])
-    row = text.splitlines()[-1]
-    assert row.startswith('| T | yes (+1.00)') and '| no (-0.50)' in row and row.endswith('| no |')
+        # U: every mean in order, but PGDE's and CDMEO's seeds interleave
+        for m, base in (('pgde', 2.05), ('cdmeo', 2.0), ('ga', 1.0), ('random', 0.0)):
+            records[('U', m, seed)] = _record(base + 0.1 * seed)
+        for m, base in (('pgde', 3.0), ('cdmeo', 2.0), ('ga', 1.0)):  # V: no random search
+            records[('V', m, seed)] = _record(base + 0.1 * seed)
+    lines = bench_report.ordering_check(records, ['T', 'U', 'V']).splitlines()
+    assert lines[-1] == '| V | holds (+1.00, p=0.004) | holds (+1.00, p=0.004) | - | - |'
+    lines = lines[:-1]
+    # 5 vs 5 fully separated: p = 1/252 = 0.004; CDMEO below GA on T
+    assert lines[-2] == ('| T | holds (+1.00, p=0.004) | does not hold (-0.50, p=1.000) | holds (+1.50, p=0.004) '
+                         '| does not hold |')
+    assert lines[-1].startswith('| U | holds, not significant (+0.05, p=0.') and \
+        lines[-1].endswith('| holds, not significant |')
     table = bench_report.comparison_table(records, ['T'], ['random', 'ga', 'cdmeo', 'pgde'], 'cap')
-    assert '**3.10(0.10)**' in table and '1.10(0.10)' in table
+    assert '**3.20(0.16)**' in table and '1.20(0.16)' in table
+    # the area under each hand-made curve linspace(0, best, budget) is best / 2
+    auc = bench_report.comparison_table(records, ['T'], ['random', 'pgde'], 'cap', metric='auc')
+    assert '**1.60(0.08)**' in auc and '0.60(0.08)' in auc
+    stats_rows = bench_report.statistics_table(records, ['T'], ['pgde'], 'best').splitlines()
+    assert stats_rows[-1].startswith('| T | PGDE | 5 | 3.000, 3.100, 3.200, 3.300, 3.400 | 3.20(0.16) | [3.')
+    bench_report.plot_curves(records, 'T', ['pgde', 'ga'], tmp_path / 'curves.png')
+    assert is_png(tmp_path / 'curves.png')
     assert bench_report.plot_pm(records, 'T', ['pgde', 'ga'], tmp_path / 'pm.png') and is_png(tmp_path / 'pm.png')
     bench_report.plot_sweep_pm({'T': ([(0.3, 1.0, 0.1), (0.7, 2.0, 0.2)], (2.5, 0.1))}, tmp_path / 'fig3.png')
     grid = np.array([[1.0, 2.0], [math.nan, 3.0]])

@@ -1,0 +1,23 @@
+# bench-ppo-small: does the open-loop ordering of GA, CDMEO and PGDE survive real controllers?
+# The same methods on one task with the default PPO evaluation (50k env steps per body), cut to
+# about an hour on 2 cores.
+#   ros2 run pgde_evolver bench --preset ppo-small --out runs/bench-ppo-small --json
+# What is reduced, against bench-paper.yaml (the paper's protocol):
+#   - 1 task (Pusher-v0, easy; also in bench-standard and Table II), 3 methods, 3 seeds.
+#   - budget 40 evaluations instead of 100, population 8 and 4 offspring per generation (as
+#     bench-quick: 8 generations, so the window-3 adaptive ratio adapts 6 times) instead of 10 and 10.
+# Size: 9 runs, 360 PPO evaluations.
+# Cost: AN ESTIMATE, not yet measured on a whole bench.  One default PPO evaluation on Pusher-v0
+# (random bodies, one torch thread as in a bench worker) took 21-24 s of wall time on the 2-core dev
+# machine while it was loaded (load 4-5); README's PPO row says 10-19 s on Walker-v0.  At 15-20 s:
+# 1.5-2 core-hours, ~45-60 minutes with 2 workers, plus ~50 generator calls (~3 s each).
+seeds: [0, 1, 2]
+budget: {default: 40}
+evaluator: {mode: ppo, steps: 50000}
+evolution:
+  population_size: 8
+  offspring_per_generation: 4
+workers: 2
+comparison:
+  tasks: [Pusher-v0]
+  methods: [ga, cdmeo, pgde]
