@@ -2,7 +2,7 @@
 
     bench --preset quick|standard|ppo-small|paper|<path.yaml> [--out DIR] [--workers N] [--json]
           [--methods M ...] [--tasks T ...] [--seeds S ...] [--sweep-pm 0.3,0.5,0.7] [--sweep-eps-eta]
-          [--report-dir DIR] [--report-only]
+          [--report-dir DIR] [--report-only] [--on-ros [--discovery-wait S]]
 
 Runs methods x tasks x seeds at equal budgets (the preset says which: params/bench-*.yaml),
 in a pool of ``--workers`` processes (spawn, one torch thread each).  A run is one
@@ -14,10 +14,9 @@ bench) is continued from its last complete generation (RunState.from_bag).  Then
 ``<out>/report`` (or --report-dir), and --json prints {"task": {"method": [best per seed]}}
 as the last line.
 
-The bench stays in-process.  To spread evaluations over ROS evaluators instead, run the
-evolver node once per run (``ros2 run pgde_evolver evolver --ros-args -p method:=... -p
-seed:=...``) against the evaluators on the graph; their bags feed the same report
-(``bench --report-only --out DIR`` reads any ``DIR/<task>/<method>/seed<k>.mcap``).
+With ``--on-ros`` the same runs send every evaluation to the evaluator nodes on the ROS graph
+instead (bench_ros: one shared pool in this process, as many runs at once as keep the evaluators
+busy unless --workers says otherwise); everything else is the same, so are the bags and tables.
 """
 
 from __future__ import annotations
@@ -239,11 +238,6 @@ def run_status(spec: RunSpec, config: EvolutionConfig, out: Path):
 _GENERATOR = {}   # one OffspringGenerator per worker process (built on first use)
 
 
-def _init_worker():
-    import torch
-    torch.set_num_threads(1)  # one core per worker; also fixes the generator's answers (see generator.py)
-
-
 def make_evaluate_batch(task: str, mode: str, steps: Optional[int]):
     """evaluate_batch for the loop: evaluate_body on each candidate in turn; a failure is a failed result."""
     from pgde_evaluator.evaluation import evaluate_body
@@ -269,9 +263,34 @@ def make_evaluate_batch(task: str, mode: str, steps: Optional[int]):
     return evaluate_batch
 
 
+class RemoteEvaluations:
+    """evaluate_batch for the loop with ``bench --on-ros``: the batch goes to the bench's process,
+    whose pool of ROS evaluators evaluates it (bench_ros.RosEvaluations); results come back one by one."""
+
+    def __init__(self, channel: dict, task: str, train_steps: int):
+        self.key, self.requests, self.replies = channel['key'], channel['requests'], channel['replies']
+        self.task, self.train_steps = task, train_steps
+
+    def __call__(self, candidates, on_result=None):
+        self.requests.put((self.key, self.task, self.train_steps, list(candidates)))
+        while True:
+            kind, payload = self.replies.get()
+            if kind == 'result':
+                if on_result is not None:
+                    on_result(payload)
+            elif kind == 'batch':
+                return payload
+            else:
+                raise RuntimeError(f'ROS evaluators: {payload}')
+
+
 def _generator(weights: Optional[str]):
     if weights not in _GENERATOR:
+        import torch
         from pgde_generator.generator import OffspringGenerator
+        # One core per worker; also fixes the generator's answers (see generator.py).  Set here, not at
+        # the worker's start, so that runs without a generator never import torch (PPO sets its own).
+        torch.set_num_threads(1)
         _GENERATOR[weights] = OffspringGenerator(weights=weights)
     return _GENERATOR[weights]
 
@@ -293,10 +312,14 @@ def run_one(job: dict) -> dict:
         elif bag.exists():  # a bag without a readable run in it (died before RunInfo)
             bag.unlink()
         evaluator = job['evaluator']
-        evaluate = make_evaluate_batch(config.task, evaluator.get('mode', 'ppo'), evaluator.get('steps'))
+        if job.get('ros'):
+            evaluate = RemoteEvaluations(job['ros'], config.task, config.train_steps)
+            used = f'ROS evaluators on the graph, {evaluator.get("steps")} steps'
+        else:
+            evaluate = make_evaluate_batch(config.task, evaluator.get('mode', 'ppo'), evaluator.get('steps'))
+            used = f'{evaluator.get("mode")} {evaluator.get("steps")} steps'
         generate = _generator(job.get('weights')).generate if config.settings.diffusion else None
-        versions = {'bench_evaluator': f'{evaluator.get("mode")} {evaluator.get("steps")} steps',
-                    'bench_preset': str(job.get('preset', ''))}
+        versions = {'bench_evaluator': used, 'bench_preset': str(job.get('preset', ''))}
         bag.parent.mkdir(parents=True, exist_ok=True)
         # The run's own progress lines (one per generation) go beside its bag, to follow a long run.
         with BagRecorder(path, copy_from=copy_from) as recorder, open(bag.with_suffix('.log'), 'a') as log:
@@ -350,9 +373,15 @@ def plan(preset: dict, specs: Sequence[RunSpec], out: Path, weights: Optional[st
 
 
 def run_bench(preset: dict, specs: Sequence[RunSpec], out: Path, workers: int, weights: Optional[str] = None,
-              log=print) -> List[dict]:
-    """Run every spec not finished yet in ``workers`` processes; one line per finished run."""
+              log=print, ros=None) -> List[dict]:
+    """Run every spec not finished yet in ``workers`` processes; one line per finished run.
+
+    ``ros``: a bench_ros.RosEvaluations; then every evaluation goes to the ROS evaluators it holds.
+    """
     todo = plan(preset, specs, out, weights)
+    if ros is not None:
+        for job in todo.jobs:
+            job['ros'] = ros.channel(str(job['spec'].bag_path(out)))
     for err in todo.errors:
         log(f'bench: skipped: {err}')
     total, jobs = len(todo.specs), todo.jobs
@@ -367,7 +396,7 @@ def run_bench(preset: dict, specs: Sequence[RunSpec], out: Path, workers: int, w
         load_prior(weights)
     finished, infos = len(todo.done), []
     ctx = multiprocessing.get_context('spawn')
-    with ctx.Pool(min(workers, len(jobs)), initializer=_init_worker) as pool:
+    with ctx.Pool(min(workers, len(jobs))) as pool:
         for n, info in enumerate(pool.imap_unordered(run_one, jobs), start=1):
             infos.append(info)
             finished += 1
@@ -378,6 +407,23 @@ def run_bench(preset: dict, specs: Sequence[RunSpec], out: Path, workers: int, w
             log(f'{s.task:<24} {s.label:<18} seed {s.seed:<3} {what} | {_fmt_duration(info["wall_s"])}'
                 + (' (resumed)' if info['resumed'] else '') + f' | {finished}/{total} done | ETA {_fmt_duration(eta)}')
     return infos
+
+
+def run_bench_on_ros(preset: dict, specs: Sequence[RunSpec], out: Path, workers: Optional[int],
+                     weights: Optional[str], discovery_wait_s: float, log=print):
+    """run_bench with every evaluation on the evaluator nodes of the ROS graph.
+
+    Returns (infos, runs at once, {'evaluations': n, 'per_minute': rate from the first goal to the last result}).
+    Without ``workers``, as many runs at once as keep the evaluators' advertised capacity busy.
+    """
+    from .bench_ros import RosEvaluations, runs_at_once
+    with RosEvaluations(discovery_wait_s, log=log) as ros:
+        offspring = EvolutionConfig.from_dict(dict(preset.get('evolution') or {})).offspring_per_generation
+        workers = workers or runs_at_once(ros.capacity, offspring)
+        infos = run_bench(preset, specs, out, workers, weights, log=log, ros=ros)
+        log(f'bench: {ros.evaluations} evaluations on ROS evaluators, {ros.evaluations_per_minute:.1f} per minute '
+            '(first goal to last result)')
+    return infos, workers, dict(evaluations=ros.evaluations, per_minute=ros.evaluations_per_minute)
 
 
 def _csv(kind):
@@ -391,11 +437,12 @@ def _csv(kind):
 
 def _parser():
     p = argparse.ArgumentParser(prog='bench', description=__doc__.split('\n\n')[0],
-                                epilog='In-process only: for ROS-evaluator parallelism run the evolver node per run '
+                                epilog='--on-ros sends every evaluation to the evaluator nodes on the ROS graph '
                                        '(see docs/bench.md).')
     p.add_argument('--preset', default='quick', help=f'{", ".join(PRESETS)}, or a path to a preset YAML (default quick)')
     p.add_argument('--out', default='bench-runs', help='bags go to OUT/<task>/<method>/seed<k>.mcap')
-    p.add_argument('--workers', type=int, default=None, help='processes (default: the preset\'s, else one per core)')
+    p.add_argument('--workers', type=int, default=None, help='processes, i.e. runs at once (default: the preset\'s, '
+                   'else one per core; with --on-ros enough to keep the evaluators busy)')
     p.add_argument('--json', action='store_true', help='print {"task": {"method": [best per seed]}} as the last line')
     p.add_argument('--methods', nargs='+', help='only these methods (sweeps keep theirs)')
     p.add_argument('--tasks', nargs='+', help='only these tasks (e.g. Walker-v0)')
@@ -406,6 +453,10 @@ def _parser():
     p.add_argument('--weights', default=None, help='generator prior weights (default: the shipped prior.pt)')
     p.add_argument('--report-dir', default=None, help='tables and plots go here (default OUT/report)')
     p.add_argument('--report-only', action='store_true', help='run nothing; write the report from the bags in OUT')
+    p.add_argument('--on-ros', action='store_true', help='send every evaluation to the evaluator nodes on the ROS graph '
+                   '(start them with the preset\'s evaluator mode)')
+    p.add_argument('--discovery-wait', type=float, default=30.0, metavar='S',
+                   help='with --on-ros: seconds to wait for the first evaluator (default 30)')
     return p
 
 
@@ -428,8 +479,14 @@ def main(argv=None) -> int:
     out = Path(args.out)
     t0 = time.monotonic()
     try:
-        infos = [] if args.report_only else run_bench(preset, specs, out, workers, args.weights)
-    except (OSError, RuntimeError, ValueError) as exc:  # the generator prior is missing or does not load
+        if args.report_only:
+            infos = []
+        elif args.on_ros:
+            infos, workers, _rate = run_bench_on_ros(preset, specs, out, args.workers, args.weights, args.discovery_wait)
+        else:
+            infos = run_bench(preset, specs, out, workers, args.weights)
+    except (OSError, RuntimeError, ValueError) as exc:  # the generator prior is missing or does not load,
+        # or (--on-ros) no evaluator is on the graph
         print(f'bench: cannot start: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
     wall = math.nan if args.report_only else time.monotonic() - t0

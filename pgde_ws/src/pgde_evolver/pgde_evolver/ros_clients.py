@@ -48,6 +48,37 @@ class TaskNotServedError(RuntimeError):
     """Every evaluator on the graph answered that it cannot serve the run's task."""
 
 
+class SafeActionClient(ActionClient):
+    """An ActionClient whose requests cannot lose their answers (rclpy issue #1123, fixed upstream in 2025).
+
+    rclpy 7.1's client sends a request and only then notes its sequence number; an executor thread
+    that takes the answer in between drops it ("Ignoring unexpected goal response") and the future
+    never completes, so the goal is lost until the feedback timeout re-sends it.  It happens with
+    fast answers (a rejection, the result of a finished goal) while several threads send goals.
+    Here sending-and-noting and handling an answer exclude each other.
+    """
+
+    def __init__(self, *args, **kwargs):
+        self._request_lock = threading.RLock()
+        super().__init__(*args, **kwargs)
+
+    def send_goal_async(self, *args, **kwargs):
+        with self._request_lock:
+            return super().send_goal_async(*args, **kwargs)
+
+    def _cancel_goal_async(self, goal_handle):
+        with self._request_lock:
+            return super()._cancel_goal_async(goal_handle)
+
+    def _get_result_async(self, goal_handle):
+        with self._request_lock:
+            return super()._get_result_async(goal_handle)
+
+    async def execute(self, taken_data):
+        with self._request_lock:
+            return await super().execute(taken_data)
+
+
 class GeneratorError(RuntimeError):
     """The generator did not answer, answered ok=false, or answered nonsense."""
 
@@ -69,8 +100,9 @@ class _Attempt:
 @dataclass
 class _Evaluator:
     name: str
-    client: ActionClient
+    client: SafeActionClient
     capacity: int = 1        # goals it takes at once, as it advertises (1 until it says otherwise)
+    capacity_known: bool = False
     in_flight: int = 0
     # An evaluator that lost a goal (dead, paused, rejected) gets no goal before this time.
     resting_until: float = 0.0
@@ -106,7 +138,7 @@ class EvaluatorPool:
         with self._lock:
             for name, types in get_action_names_and_types(self.node):
                 if EVALUATE_ACTION_TYPE in types and name not in self.evaluators:
-                    ev = self.evaluators[name] = _Evaluator(name, ActionClient(self.node, EvaluateMorphology, name))
+                    ev = self.evaluators[name] = _Evaluator(name, SafeActionClient(self.node, EvaluateMorphology, name))
                     self.node.create_subscription(EvaluatorCapacity, capacity_topic(name),
                                                   lambda msg, ev=ev: self._on_capacity(ev, msg), CAPACITY_QOS)
             self._last_discovery = time.monotonic()
@@ -114,13 +146,19 @@ class EvaluatorPool:
 
     def _on_capacity(self, ev: _Evaluator, msg: EvaluatorCapacity):
         with self._lock:
-            ev.capacity = max(1, int(msg.max_concurrent_goals))
+            ev.capacity, ev.capacity_known = max(1, int(msg.max_concurrent_goals)), True
             self._wake_all()
 
-    def capacity(self) -> int:
-        """Goals the evaluators that are up now take at once, in all."""
-        with self._lock:
-            return sum(self.evaluators[n].capacity for n in self.discover())
+    def capacity(self, wait_s: float = 0.0) -> int:
+        """Goals the evaluators that are up now take at once, in all; waits up to ``wait_s`` for every
+        one to have advertised its capacity (one that never does counts as one)."""
+        deadline = time.monotonic() + wait_s
+        while True:
+            with self._lock:
+                up = [self.evaluators[n] for n in self.discover()]
+                if all(e.capacity_known for e in up) or time.monotonic() >= deadline:
+                    return sum(e.capacity for e in up)
+            time.sleep(0.05)
 
     def wait_for_evaluators(self, timeout_s: float) -> List[str]:
         deadline = time.monotonic() + timeout_s
@@ -154,10 +192,11 @@ class EvaluatorPool:
                                      + '; '.join(f'{e.name}: {e.refuses_task}' for e in up))
 
     # -- evaluation ------------------------------------------------------------------------------
-    def _goal(self, cand: Candidate) -> EvaluateMorphology.Goal:
+    @staticmethod
+    def _goal(cand: Candidate, task: str, train_steps: int) -> EvaluateMorphology.Goal:
         return EvaluateMorphology.Goal(
             body=body_to_msg(cand.body, origin=cand.origin, parent_ids=cand.parent_ids, body_id=cand.id),
-            task=self.task, train_steps=self.train_steps, seed=int(cand.seed), generation=int(cand.generation))
+            task=task, train_steps=int(train_steps), seed=int(cand.seed), generation=int(cand.generation))
 
     def _result(self, cand: Candidate, msg) -> EvalResult:
         ev = msg.evaluation
@@ -175,7 +214,11 @@ class EvaluatorPool:
                           evaluator=ev.evaluator or '', wall_time_s=float(ev.wall_time_s),
                           env_steps=int(ev.env_steps))
 
-    def evaluate_batch(self, candidates: List[Candidate], on_result: Optional[Callable] = None) -> List[EvalResult]:
+    def evaluate_batch(self, candidates: List[Candidate], on_result: Optional[Callable] = None,
+                       task: Optional[str] = None, train_steps: Optional[int] = None) -> List[EvalResult]:
+        """Every candidate's result, in order; ``task`` and ``train_steps`` default to the pool's."""
+        task = self.task if task is None else task
+        train_steps = self.train_steps if train_steps is None else train_steps
         results: List[Optional[EvalResult]] = [None] * len(candidates)
         pending = list(range(len(candidates)))      # indices waiting for an evaluator, in order
         attempts_made = [0] * len(candidates)
@@ -219,7 +262,8 @@ class EvaluatorPool:
             ev.in_flight += 1
             ev.most_in_flight = max(ev.most_in_flight, ev.in_flight)
             att = _Attempt(i, name, now, now)
-            att.goal_future = ev.client.send_goal_async(self._goal(candidates[i]), feedback_callback=att.on_feedback)
+            att.goal_future = ev.client.send_goal_async(self._goal(candidates[i], task, train_steps),
+                                                   feedback_callback=att.on_feedback)
             att.goal_future.add_done_callback(lambda _f: wake.set())
             inflight.append(att)
 
