@@ -11,10 +11,13 @@
 #   - evaluator: the cheap 'open_loop' mode at its default budget (a periodic gait fitted by CEM
 #     in 12000 env steps), NOT PPO, so fitness is on another scale than the paper's.
 # Size: 75 comparison runs (11,250 evaluations) + 30 ablation runs (3,750): 15,000 evaluations.
-# Cost: AN ESTIMATE, not yet measured on a whole bench (the simulator is being recalibrated, which
-# can change it).  Timed on one core of the 2-core dev machine before the recalibration: 1.5 s per
-# open-loop evaluation (4 random bodies on each task), and whole runs of seed 0 at the real budgets:
-# see docs/bench.md ("bench-standard").  Estimate: ~7 core-hours, ~3.5-4 hours with 2 workers.
+# Cost: AN ESTIMATE, not yet measured on a whole bench (timed while the simulator was being
+# recalibrated, which can change it).  On one core of the 2-core dev machine: 1.5 s per open-loop
+# evaluation of a random body when quiet (4 bodies per task) -> ~7 core-hours with the ~765
+# generator calls, ~3.5 hours with 2 workers; whole runs of GA and PGDE, seed 0, at the real
+# budgets while the machine was shared (load 3-6): 2.1 / 2.4 / 2.1 s per evaluation on Pusher /
+# UpStepper / PlatformJumper -> 9.3 core-hours, ~4.6 hours with 2 workers (docs/bench.md).
+# Count on 3.5-5 hours; resumable, so it can be finished over several sittings.
 seeds: [0, 1, 2, 3, 4]
 budget:
   Pusher-v0: 100                 # easy
