@@ -1,0 +1,104 @@
+"""Fit the simulator's free constants to EvoGym's reference, on the calibration part only.
+
+    python -m pgde_evaluator.calibrate [--trials 24] [--seed 0] [--every 2] [--workers N] [--out FILE]
+
+A seeded random search over :class:`pgde_evaluator.sim.Physics`'s constants (ranges in ``SPACE``).
+Trial 0 is the current defaults, so the search never reports worse than where it started.  Each
+trial replays every ``--every``-th calibration body (index not 3 mod 4) x the reference's gaits on
+every task of the reference and scores it (:func:`score`); the validation bodies are never run.
+Progress is one line per trial; the output file (JSON) holds every trial, the best score and the
+constants it chose, for sim.py's defaults and docs/simulator.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import multiprocessing
+import os
+import time
+
+import numpy as np
+
+from . import fidelity, sim
+
+# name: (low, high, log scale) -- continuous ranges; 'substeps' is drawn from SUBSTEP_CHOICES.
+SPACE = {
+    'k_soft': (1.0e5, 1.0e6, True),
+    'relax_time': (0.002, 0.03, True),
+    'friction': (0.1, 1.5, True),
+    'point_radius': (0.02, 0.045, False),
+}
+SUBSTEP_CHOICES = (3, 4)
+
+
+def score(figures: dict) -> float:
+    """Higher is better: the mean over tasks of (rho of displacement + rho of best gait) / 2, less
+    |log scale| (a scale of 0.8 or 1.25 costs 0.22) and twice the share of episode ends that disagree."""
+    per_task = [(f['rho_dx'] + f['rho_best_gait']) / 2 - abs(math.log(max(f['scale'], 1e-6)))
+                - 2 * (1 - f['end_agreement']) for f in figures.values()]
+    return float(np.mean(per_task))
+
+
+def draw(rng: np.random.Generator) -> dict:
+    out = {}
+    for name, (low, high, log) in SPACE.items():
+        u = rng.uniform()
+        out[name] = float(math.exp(math.log(low) + u * (math.log(high) - math.log(low))) if log
+                          else low + u * (high - low))
+    out['substeps'] = int(rng.choice(SUBSTEP_CHOICES))
+    return out
+
+
+def evaluate(physics: sim.Physics, tasks, every: int, pool) -> dict:
+    """{task: fidelity figures} on every ``every``-th calibration body."""
+    def calibration_bodies(n):
+        return fidelity.split(n)['calibration'][::every].tolist()
+    ours, evo = fidelity.replay_pairs(tasks, calibration_bodies, physics, pool)
+    return {t: fidelity.score({k: v for k, v in ours.items() if k[0] == t},
+                              {k: v for k, v in evo.items() if k[0] == t}) for t in tasks}
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--trials', type=int, default=24)
+    parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--every', type=int, default=2, help='use every k-th calibration body (speed)')
+    parser.add_argument('--tasks', nargs='*', default=fidelity.reference_tasks(), choices=fidelity.reference_tasks())
+    parser.add_argument('--workers', type=int, default=os.cpu_count() or 1)
+    parser.add_argument('--out', default='calibration.json')
+    args = parser.parse_args(argv)
+    if args.trials < 1 or args.every < 1 or args.workers < 1:
+        parser.error('--trials, --every and --workers must be >= 1')
+
+    rng = np.random.default_rng(args.seed)
+    trials, best = [], None
+    t0 = time.perf_counter()
+    with multiprocessing.get_context('fork').Pool(args.workers) as pool:
+        for n in range(args.trials):
+            constants = {} if n == 0 else draw(rng)
+            physics = dataclasses.replace(sim.PHYSICS, **constants)
+            figures = evaluate(physics, args.tasks, args.every, pool)
+            trial = {'trial': n, 'score': score(figures), 'physics': dataclasses.asdict(physics),
+                     'figures': figures, 'steps_per_s': round(fidelity.steps_per_second(physics))}
+            trials.append(trial)
+            if best is None or trial['score'] > best['score']:
+                best = trial
+            elapsed = time.perf_counter() - t0
+            rho = np.mean([f['rho_dx'] for f in figures.values()])
+            print(f'trial {n + 1:3d}/{args.trials} | score {trial["score"]:+.3f} | mean rho_dx {rho:.3f} | '
+                  f'{trial["steps_per_s"]:6d} steps/s | best {best["score"]:+.3f} (trial {best["trial"]}) | '
+                  f'ETA {elapsed / (n + 1) * (args.trials - n - 1):.0f} s | '
+                  + ' '.join(f'{k}={v:.4g}' for k, v in constants.items()), flush=True)
+            with open(args.out, 'w') as f:      # after every trial, so a stopped search keeps its results
+                json.dump({'seed': args.seed, 'every': args.every, 'tasks': args.tasks, 'best': best,
+                           'trials': trials}, f, indent=1)
+    print(f'best score {best["score"]:+.3f} (trial {best["trial"]}): '
+          + json.dumps({k: best['physics'][k] for k in ('k_soft', 'relax_time', 'friction', 'point_radius', 'substeps')})
+          + f'; written to {args.out}')
+
+
+if __name__ == '__main__':
+    main()
