@@ -9,15 +9,16 @@ from pgde_evolver.bag import read_run
 
 from ros_testing import ros2_run
 
-TINY = """
+# Every kind of offspring (random, mutation, NEAT, diffusion); batches of 4 fill the evaluators' 3 slots.
+METHODS = ('random', 'ga', 'cppn-neat', 'pgde')
+TINY = f"""
 seeds: [0, 1]
-budget: {default: 8}
-evaluator: {mode: open_loop, steps: 500}
-evolution: {population_size: 4, offspring_per_generation: 2}
-workers: 2
-comparison: {tasks: [Walker-v0], methods: [ga, cppn-neat, pgde]}
+budget: {{default: 8}}
+evaluator: {{mode: open_loop, steps: 500}}
+evolution: {{population_size: 4, offspring_per_generation: 4}}
+comparison: {{tasks: [Walker-v0], methods: [{', '.join(METHODS)}]}}
 """
-RUNS = [(m, s) for m in ('ga', 'cppn-neat', 'pgde') for s in (0, 1)]
+RUNS = [(m, s) for m in METHODS for s in (0, 1)]
 
 
 def run_main(capsys, *argv):
@@ -61,7 +62,7 @@ def test_bench_on_ros_evaluators_equals_the_in_process_bench(processes, tmp_path
 
     # Resumable as the in-process bench: a finished bench starts nothing the second time.
     code, lines = run_main(capsys, '--preset', preset, '--out', on_ros, '--on-ros', '--discovery-wait', 60)
-    assert code == 0 and any('6 finished already, 0 to run' in line for line in lines), lines
+    assert code == 0 and any('8 finished already, 0 to run' in line for line in lines), lines
 
 
 def test_bench_on_ros_without_evaluators_says_so(capsys, tmp_path):

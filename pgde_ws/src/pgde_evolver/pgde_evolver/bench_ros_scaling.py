@@ -24,7 +24,9 @@ import os
 import random
 import sys
 import tempfile
+import threading
 import time
+from functools import partial
 from pathlib import Path
 
 from pgde_core.processes import NodeProcess, clean_shm, ros_env, wait_for
@@ -46,37 +48,38 @@ def serve(count: int, seconds: float) -> int:
     from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
     from pgde_interfaces.action import EvaluateMorphology
 
-    class StandIn:
-        def __init__(self, node):
-            self.node, self.busy = node, False
-            ActionServer(node, EvaluateMorphology, '~/evaluate', self.execute, goal_callback=self.on_goal,
-                         callback_group=ReentrantCallbackGroup())
+    busy, lock = set(), threading.Lock()  # names of the stand-ins with a goal; each takes one at a time
 
-        def on_goal(self, _goal):
-            if self.busy:
+    def on_goal(name, _goal):
+        with lock:
+            if name in busy:
                 return GoalResponse.REJECT
-            self.busy = True
-            return GoalResponse.ACCEPT
+            busy.add(name)
+        return GoalResponse.ACCEPT
 
-        def execute(self, goal_handle):
-            try:
-                goal = goal_handle.request
-                for i in range(FEEDBACK_SLICES):
-                    time.sleep(seconds / FEEDBACK_SLICES)
-                    goal_handle.publish_feedback(EvaluateMorphology.Feedback(progress=(i + 1) / FEEDBACK_SLICES))
-                result = EvaluateMorphology.Result()
-                ev = result.evaluation
-                ev.body, ev.task, ev.seed, ev.generation = goal.body, goal.task, goal.seed, goal.generation
-                ev.fitness = float(np.frombuffer(bytes(goal.body.voxels), dtype=np.uint8).mean())
-                ev.ok, ev.evaluator, ev.wall_time_s = True, self.node.get_fully_qualified_name(), seconds
-                goal_handle.succeed()
-                return result
-            finally:
-                self.busy = False
+    def execute(name, goal_handle):
+        try:
+            goal = goal_handle.request
+            for i in range(FEEDBACK_SLICES):
+                time.sleep(seconds / FEEDBACK_SLICES)
+                goal_handle.publish_feedback(EvaluateMorphology.Feedback(progress=(i + 1) / FEEDBACK_SLICES))
+            result = EvaluateMorphology.Result()
+            ev = result.evaluation
+            ev.body, ev.task, ev.seed, ev.generation = goal.body, goal.task, goal.seed, goal.generation
+            ev.fitness = float(np.frombuffer(bytes(goal.body.voxels), dtype=np.uint8).mean())
+            ev.ok, ev.evaluator, ev.wall_time_s = True, name, seconds
+            goal_handle.succeed()
+            return result
+        finally:
+            with lock:
+                busy.discard(name)
 
     rclpy.init()
     nodes = [rclpy.create_node(f'standin_{i}', namespace='/pgde') for i in range(count)]
-    servers = [StandIn(n) for n in nodes]
+    group = ReentrantCallbackGroup()
+    servers = [ActionServer(n, EvaluateMorphology, '~/evaluate', partial(execute, n.get_fully_qualified_name()),
+                            goal_callback=partial(on_goal, n.get_fully_qualified_name()), callback_group=group)
+               for n in nodes]
     executor = MultiThreadedExecutor(num_threads=count + 2)  # a thread per goal, two for requests
     for n in nodes:
         executor.add_node(n)
