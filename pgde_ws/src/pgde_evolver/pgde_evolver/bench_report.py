@@ -247,13 +247,17 @@ def _chain_verdict(links: Dict[str, bench_stats.Comparison]) -> str:
     return bench_stats.HOLDS
 
 
+def _fmt_comparison(c: bench_stats.Comparison) -> str:
+    p = f'p={c.p_value:.3f}' if math.isfinite(c.p_value) else 'no test: one seed'
+    return f'{c.verdict} ({c.difference:+.2f}, {p})'
+
+
 def ordering_check(records, tasks, metric='best') -> str:
     """Per task: does mean(pgde) >= mean(cdmeo) >= mean(ga) >= mean(random) hold, and is each link significant?"""
     lines = ['| Task | ' + ' | '.join(f'{_title(a)} >= {_title(b)}' for a, b in zip(ORDER, ORDER[1:]))
              + ' | whole chain |', '|---|' + ':---:|' * len(ORDER)]
     for task, links in orderings(records, tasks, metric).items():
-        cells = [f'{c.verdict} ({c.difference:+.2f}, p={c.p_value:.3f})' if c else '-'
-                 for c in (links.get(_link(a, b)) for a, b in zip(ORDER, ORDER[1:]))]
+        cells = [_fmt_comparison(links[_link(a, b)]) if _link(a, b) in links else '-' for a, b in zip(ORDER, ORDER[1:])]
         lines.append(f'| {task} | ' + ' | '.join(cells) + f' | {_chain_verdict(links)} |')
     return '\n'.join(lines)
 

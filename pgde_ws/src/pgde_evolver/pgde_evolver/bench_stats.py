@@ -50,8 +50,8 @@ def bootstrap_interval(values: Sequence[float], resamples: int = BOOTSTRAP_RESAM
 def greater_p_value(a: Sequence[float], b: Sequence[float]) -> float:
     """Exact one-sided Mann-Whitney U p-value of H1 "a is stochastically greater than b"."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if a.size == 0 or b.size == 0:
-        raise ValueError(f'a Mann-Whitney test needs values on both sides, got {a.size} and {b.size}')
+    if a.size < 2 or b.size < 2:  # (one seed a side: p is at least 1/2, it could tell nothing)
+        raise ValueError(f'a Mann-Whitney test needs two or more values on each side, got {a.size} and {b.size}')
     if not (np.isfinite(a).all() and np.isfinite(b).all()):
         raise ValueError('a Mann-Whitney test needs finite values')
     pooled = np.concatenate([a, b])
@@ -105,9 +105,9 @@ class Comparison:
 
 def compare(a: Sequence[float], b: Sequence[float]) -> Comparison:
     """"holds" = mean(a) >= mean(b) with p < SIGNIFICANCE; "holds, not significant" = the means in
-    that order, p >= SIGNIFICANCE; "does not hold" = mean(a) < mean(b)."""
+    that order, p >= SIGNIFICANCE or no p (NaN: a side with one value); "does not hold" = mean(a) < mean(b)."""
     difference = mean_std(a)[0] - mean_std(b)[0]
-    p = greater_p_value(a, b)
+    p = greater_p_value(a, b) if min(len(a), len(b)) >= 2 else math.nan
     if difference < 0:
         verdict = DOES_NOT_HOLD
     else:

@@ -236,9 +236,13 @@ def test_ordering_check_and_sweep_plots(tmp_path):
             records[('U', m, seed)] = _record(base + 0.1 * seed)
         for m, base in (('pgde', 3.0), ('cdmeo', 2.0), ('ga', 1.0)):  # V: no random search
             records[('V', m, seed)] = _record(base + 0.1 * seed)
-    lines = bench_report.ordering_check(records, ['T', 'U', 'V']).splitlines()
-    assert lines[-1] == '| V | holds (+1.00, p=0.004) | holds (+1.00, p=0.004) | - | - |'
-    lines = lines[:-1]
+    for m, value in (('pgde', 2.0), ('cdmeo', 2.0), ('ga', 3.0), ('random', 1.0)):  # W: one seed, a tie
+        records[('W', m, 0)] = _record(value)
+    lines = bench_report.ordering_check(records, ['T', 'U', 'V', 'W']).splitlines()
+    assert lines[-1] == ('| W | holds, not significant (+0.00, no test: one seed) | does not hold (-1.00, no test: '
+                         'one seed) | holds, not significant (+2.00, no test: one seed) | does not hold |')
+    assert lines[-2] == '| V | holds (+1.00, p=0.004) | holds (+1.00, p=0.004) | - | - |'
+    lines = lines[:-2]
     # 5 vs 5 fully separated: p = 1/252 = 0.004; CDMEO below GA on T
     assert lines[-2] == ('| T | holds (+1.00, p=0.004) | does not hold (-0.50, p=1.000) | holds (+1.50, p=0.004) '
                          '| does not hold |')

@@ -51,8 +51,8 @@ def test_one_swap_by_hand():
 
 
 def test_bad_samples_are_refused():
-    with pytest.raises(ValueError, match='both sides'):
-        bench_stats.greater_p_value([], [1.0])
+    with pytest.raises(ValueError, match='two or more values on each side'):
+        bench_stats.greater_p_value([1.0], [0.0, 2.0])
     with pytest.raises(ValueError, match='finite'):
         bench_stats.greater_p_value([1.0, math.nan], [0.0, 1.0])
 
@@ -102,6 +102,9 @@ def test_verdicts():
     assert bench_stats.compare([1, 2, 3, 4, 5], [6, 7, 8, 9, 10]).verdict == bench_stats.DOES_NOT_HOLD
     tied = bench_stats.compare([2, 2, 2], [2, 2, 2])  # equal means: the ordering (>=) holds, with no evidence
     assert tied.verdict == bench_stats.HOLDS_NOT_SIGNIFICANT and tied.p_value == pytest.approx(1.0)
+    one_seed = bench_stats.compare([3.0], [3.0])  # a bench of one seed: the means, and no test
+    assert one_seed.verdict == bench_stats.HOLDS_NOT_SIGNIFICANT and math.isnan(one_seed.p_value)
+    assert bench_stats.compare([1.0], [3.0, 4.0]).verdict == bench_stats.DOES_NOT_HOLD
 
 
 def test_summary_of_seeds():
