@@ -39,7 +39,14 @@ def test_local_evaluator_that_exits_at_start_stops_the_evolver_at_once(processes
                        f'evolver stopped {took:.0f} s after its start, with the evaluator\'s error and log (exit 1)')
 
 
-def test_task_no_evaluator_serves_stops_the_run_and_a_refusing_evaluator_is_routed_around(processes, tmp_path):
+def evaluators_on_graph(node):
+    from rclpy.action import get_action_names_and_types
+    return {name for name, types in get_action_names_and_types(node)
+            if 'pgde_interfaces/action/EvaluateMorphology' in types}
+
+
+def test_task_no_evaluator_serves_stops_the_run_and_a_refusing_evaluator_is_routed_around(ros_node, processes,
+                                                                                          tmp_path):
     from pgde_evolver.bag import read_run
     processes.start(['ros2', 'run', 'pgde_evaluator', 'evaluator', '--ros-args', '-r', '__node:=ev_a',
                      '-p', 'mode:=open_loop'], 'ev_a')
@@ -53,9 +60,11 @@ def test_task_no_evaluator_serves_stops_the_run_and_a_refusing_evaluator_is_rout
             "unknown task 'pgde/Nope-v0'; " + KNOWN_TASKS) in out
     assert read_run(bag_of(tmp_path, 'unserved')).evaluations == [], 'no failed evaluation was recorded'
     # With one evaluator that serves every task beside it, the refusing one gets no more goals and the
-    # run records no failure.
+    # run records no failure (even when the evolver starts with only the refusing one discovered).
     external(processes, 'serves_all')
-    out = finish(start_evolver(processes, tmp_path, method='ga', budget=8, run_id='mixed', task='pgde/Nope-v0'))
+    assert wait_for(lambda: '/pgde/serves_all/evaluate' in evaluators_on_graph(ros_node), 30)
+    out = finish(start_evolver(processes, tmp_path, name='mixed', method='ga', budget=8, run_id='mixed',
+                               task='pgde/Nope-v0'))
     evaluations, _ = check_complete(read_bag_topics(bag_of(tmp_path, 'mixed')), 8)
     assert all(e.ok for e in evaluations) and {e.evaluator for e in evaluations} == {'/pgde/serves_all'}
     assert out.count('cannot serve task') <= 1

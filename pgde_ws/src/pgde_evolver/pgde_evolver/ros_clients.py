@@ -8,8 +8,8 @@ stops giving feedback (killed, paused) or runs past its time limit.  Each candid
 taken once: the first result that arrives wins, a late one from an abandoned attempt is dropped,
 so nothing is evaluated twice in the record and nothing is lost.  An evaluator whose answer says
 it cannot serve the task (an error starting with ``Evaluation.ERROR_UNKNOWN_TASK``) gets no more
-goals and the body goes elsewhere; when no evaluator that is up can serve the task, the batch
-raises TaskNotServedError at once.  Several threads may call
+goals of that task and the body goes elsewhere; when every evaluator that is up refused it for
+REFUSED_GRACE_S, the batch raises TaskNotServedError.  Several threads may call
 ``evaluate_batch`` at once (the bench runs many evolutions on one pool): the evaluators' slots
 are shared under a lock.
 
@@ -42,6 +42,9 @@ EVALUATE_ACTION_TYPE = 'pgde_interfaces/action/EvaluateMorphology'
 POLL_S = 0.002          # the generator client's wait period: small against any call, negligible CPU
 WAKE_S = 0.05           # longest sleep of a dispatch loop between events (timeouts, rediscovery)
 REDISCOVER_S = 1.0      # how often the graph is searched for new evaluators
+# How long a batch waits, with bodies left and every evaluator that is up refusing its task, for one
+# that serves it to be discovered before it stops (discovery of a just-started node takes a moment).
+REFUSED_GRACE_S = 5.0
 
 
 class TaskNotServedError(RuntimeError):
@@ -108,7 +111,8 @@ class _Evaluator:
     resting_until: float = 0.0
     stats: Dict[str, int] = field(default_factory=lambda: {'done': 0, 'lost': 0, 'rejected': 0})
     most_in_flight: int = 0  # the most goals it held at once (a check that its capacity is used)
-    refuses_task: str = ''   # its error when it cannot serve the pool's task: it gets no more goals
+    # task -> its error, for the tasks it answered it cannot serve: it gets no more goals of those
+    refused_tasks: Dict[str, str] = field(default_factory=dict)
 
 
 class EvaluatorPool:
@@ -172,24 +176,14 @@ class EvaluatorPool:
         for event in self._waiters:
             event.set()
 
-    def _free_slots(self, now: float) -> List[str]:
+    def _free_slots(self, now: float, task: str) -> List[str]:
         """Evaluator names, one entry per free slot, spread: a slot of each free evaluator, then a second, ..."""
         if now - self._last_discovery > REDISCOVER_S:
             self.discover()
         free = {n: e.capacity - e.in_flight for n, e in sorted(self.evaluators.items())
-                if e.in_flight < e.capacity and e.resting_until <= now and not e.refuses_task
+                if e.in_flight < e.capacity and e.resting_until <= now and task not in e.refused_tasks
                 and e.client.server_is_ready()}
         return [n for k in range(max(free.values(), default=0)) for n, f in free.items() if f > k]
-
-    def _refuses_task(self, name: str, error: str):
-        """``name`` answered that it cannot serve the task: it gets no more goals, and when no
-        evaluator that is up can serve it, the run stops here rather than record only failures."""
-        self.evaluators[name].refuses_task = error
-        self.log(f'{name} cannot serve task {self.task!r}: {error}')
-        up = [e for e in self.evaluators.values() if e.client.server_is_ready()]
-        if all(e.refuses_task for e in up):
-            raise TaskNotServedError(f'no evaluator on the graph can serve task {self.task!r}: '
-                                     + '; '.join(f'{e.name}: {e.refuses_task}' for e in up))
 
     # -- evaluation ------------------------------------------------------------------------------
     @staticmethod
@@ -275,11 +269,14 @@ class EvaluatorPool:
                 now = time.monotonic()
                 with self._lock:
                     if pending:  # hand pending bodies to free slots
-                        for name in self._free_slots(now)[:len(pending)]:
+                        for name in self._free_slots(now, task)[:len(pending)]:
                             send(name, pending.pop(0), now)
-                    if pending and not inflight and not any(
-                            e.client.server_is_ready() for e in self.evaluators.values()):
+                    up = [e for e in self.evaluators.values() if e.client.server_is_ready()]
+                    if pending and not inflight and not any(task not in e.refused_tasks for e in up):
                         no_evaluator_since = no_evaluator_since or now
+                        if up and now - no_evaluator_since > REFUSED_GRACE_S:  # every one up refused
+                            raise TaskNotServedError(f'no evaluator on the graph can serve task {task!r}: ' +
+                                                     '; '.join(f'{e.name}: {e.refused_tasks[task]}' for e in up))
                         if now - no_evaluator_since > self.no_evaluator_timeout_s:
                             raise RuntimeError(f'no evaluator on the graph for {self.no_evaluator_timeout_s:.0f} s '
                                                f'({len(pending)} bodies waiting)')
@@ -302,9 +299,10 @@ class EvaluatorPool:
                             result = self._result(candidates[att.index], att.result_future.result().result)
                             refused = result.error.startswith(Evaluation.ERROR_UNKNOWN_TASK)
                             release(att, 'rejected' if refused else 'done')
-                            if refused:
-                                self._refuses_task(name, result.error)
-                                pending.insert(0, att.index)  # another evaluator may serve the task
+                            if refused:  # no more goals of this task for it; another may serve it
+                                self.evaluators[name].refused_tasks[task] = result.error
+                                self.log(f'{name} cannot serve task {task!r}: {result.error}')
+                                pending.insert(0, att.index)
                             else:
                                 finish(att.index, result)
                             continue
