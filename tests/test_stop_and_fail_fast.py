@@ -1,5 +1,5 @@
-"""The evolver fails fast and stops cleanly: a local evaluator that exits at start, a task no
-evaluator serves, Ctrl-C (SIGINT) after the first generation and the printed resume command."""
+"""The evolver fails fast and stops cleanly: a local evaluator or generator that exits at start, a
+task no evaluator serves, Ctrl-C (SIGINT) after the first generation and the printed resume command."""
 
 import re
 import shlex
@@ -9,8 +9,8 @@ from pathlib import Path
 
 from pgde_core.processes import wait_for
 
-from ros_testing import read_bag_topics, record_reliability
-from test_evolver_ros import bag_of, check_complete, external, finish, start_evolver
+from ros_testing import read_bag_topics, record_reliability, ros2_run, ros_args
+from test_evolver_ros import SMALL_RUN, bag_of, check_complete, external, finish, start_evolver
 
 KNOWN_TASKS = 'known tasks: pgde/Walker-v0'   # how our evaluator's own error goes on
 
@@ -43,6 +43,26 @@ def evaluators_on_graph(node):
     from rclpy.action import get_action_names_and_types
     return {name for name, types in get_action_names_and_types(node)
             if 'pgde_interfaces/action/EvaluateMorphology' in types}
+
+
+def test_local_generator_that_exits_at_start_stops_the_evolver_at_once(processes, tmp_path):
+    """A broken generator install (its package raises on import, first on the path the evolver's
+    children inherit; the evolver itself never imports it) stands for any generator dying at start."""
+    import os
+    broken = tmp_path / 'broken' / 'pgde_generator'
+    broken.mkdir(parents=True)
+    (broken / '__init__.py').write_text("raise ImportError('pgde_generator is broken here (test)')\n")
+    external(processes, 'steady')
+    env = dict(os.environ, PYTHONPATH=f'{broken.parent}{os.pathsep}{os.environ.get("PYTHONPATH", "")}')
+    args = ros_args(**dict(SMALL_RUN, output_dir=str(tmp_path), method='pgde', budget=8, run_id='nogen',
+                           spawn_local=True, discovery_wait_s=1.0))
+    code, out = wait_exit(processes.start(ros2_run('pgde_evolver', 'evolver', *args), 'evolver', env=env), 120)
+    assert code == 1, out
+    match = re.search(r'local node generator exited during start-up \(exit code 1\): (.*) \(log: (\S+)\)', out)
+    assert match, out
+    assert match.group(1) == 'ImportError: pgde_generator is broken here (test)'
+    assert Path(match.group(2)) == tmp_path / 'nogen_logs' / 'generator.log'
+    assert 'fall back to mutation' not in out
 
 
 def test_task_no_evaluator_serves_stops_the_run_and_a_refusing_evaluator_is_routed_around(ros_node, processes,
