@@ -89,8 +89,9 @@ def main(argv=None) -> None:
             print(json.dumps(result))
         return
 
-    print(f'physics: {sim.SUBSTEPS} substeps of {sim.ENV_DT / sim.SUBSTEPS:.2e} s per env step, '
-          f'{sim.SOLVER_ITERATIONS} solver iterations; median of {args.runs} x {args.steps} steps')
+    physics = sim.PHYSICS
+    print(f'physics: {physics.substeps} substeps of {sim.ENV_DT / physics.substeps:.2e} s per env step, '
+          f'{physics.iterations} solver iterations; median of {args.runs} x {args.steps} steps')
     print(f'{"task":24s}' + ''.join(f'{name:>15s}' for name in BODIES))
     result = {}
     for task in args.tasks:
@@ -101,7 +102,7 @@ def main(argv=None) -> None:
             row.append(sps)
         result[task] = round(row[0])
         print(f'{task:24s}' + ''.join(f'{v:15.0f}' for v in row), flush=True)
-    result['substeps'] = sim.SUBSTEPS
+    result['substeps'] = physics.substeps
     if args.json:
         print(json.dumps(result))
 

@@ -26,10 +26,10 @@ from . import fidelity, sim
 
 # name: (low, high, log scale) -- continuous ranges; 'substeps' is drawn from SUBSTEP_CHOICES.
 SPACE = {
-    'k_soft': (1.0e5, 1.0e6, True),
-    'relax_time': (0.002, 0.03, True),
-    'friction': (0.1, 1.5, True),
-    'point_radius': (0.02, 0.045, False),
+    'k_soft': (1.5e5, 6.0e5, True),
+    'relax_time': (0.003, 0.03, True),
+    'friction': (0.15, 1.0, True),
+    'point_radius': (0.025, 0.045, False),
 }
 SUBSTEP_CHOICES = (3, 4)
 

@@ -49,35 +49,45 @@ POINT_MASS = 1.0            # EvoGym: 1.0 at every voxel corner
 GRAVITY = 110.0             # EvoGym: -110 per unit mass
 DRAG = 0.1                  # EvoGym: drag -0.1 v  -> pymunk keeps exp(-0.1) of velocity per second
 ENV_DT = 0.003              # EvoGym: one env step = 0.003 s (30 x 1e-4 s there)
-SUBSTEPS = 2                # ours: 2 x 1.5e-3 s; stable for K_SOFT below (h * omega_max ~ 1.6, damped)
-SOLVER_ITERATIONS = 4       # Chipmunk iterations: contacts and rigid travel limits hold (more: no change)
-K_SOFT = 1.0e5              # soft edge stiffness: a 5-voxel tower sags ~5 % under gravity 110
 # EvoGym's ratios: edges rigid : actuator : soft = 1.7 : 1.2 : 1; diagonals are rigid 1/2, soft 1/4,
 # actuator 1/2 of the voxel's edge stiffness.
-EDGE_STIFFNESS = {RIGID: 1.7 * K_SOFT, SOFT: 1.0 * K_SOFT, H_ACT: 1.2 * K_SOFT, V_ACT: 1.2 * K_SOFT}
+EDGE_STIFFNESS = {RIGID: 1.7, SOFT: 1.0, H_ACT: 1.2, V_ACT: 1.2}
 DIAGONAL_RATIO = {RIGID: 0.5, SOFT: 0.25, H_ACT: 0.5, V_ACT: 0.5}
-# Spring damping as a fraction of critical damping of one spring between two unit masses.  EvoGym's
-# springs are undamped at 1e-4 s substeps; at our 15x larger substep some damping keeps nodes quiet.
-DAMPING_RATIO = 0.5
 TRAVEL_LIMIT = {RIGID: 0.03, SOFT: 0.25, H_ACT: 0.25, V_ACT: 0.25}   # EvoGym: +-3 % rigid, +-25 % others
 # Travel limits up to this one are hard (a SlideJoint: rigid voxels); wider ones (soft, actuator) are
 # held by the spring alone and actuated targets are clipped to them -- a SlideJoint per edge would
 # cost ~40 % more solver time for limits the springs rarely reach.
 HARD_LIMIT_MAX = 0.05
 ACTION_LOW, ACTION_HIGH = 0.6, 1.6   # EvoGym's actuation range (target length ratio)
-POINT_RADIUS = 0.035        # contact radius of a point: 2r < 0.1 so a point cannot slip between two
-#                             neighbouring points of another body, 2r > 0.06 (edge at 0.6 x) irrelevant
-#                             since a body's own points never collide.
-FRICTION = 0.8              # Coulomb friction, point on terrain (Chipmunk multiplies both shapes')
 CONTACT_CORRECTION = 0.2    # fraction of a penetration / joint error removed per substep
 COLLISION_SLOP = 0.002      # allowed overlap (0.02 voxel) before position correction kicks in
+FLOOR_HALF_WIDTH = 1000.0   # EvoGym has a ground plane at y = 0 under every world, beyond its terrain
 
-# Collision categories: points (robot and soft objects) hit terrain, each other and rigid objects;
-# a rigid object has one shape for terrain (expanded by r) and one for points (inset by r).
-CAT_TERRAIN, CAT_POINTS, CAT_RIGID_T, CAT_RIGID_P = 1, 2, 4, 8
 
-_SUBSTEP_DT = ENV_DT / SUBSTEPS
-_BIAS = (1.0 - CONTACT_CORRECTION) ** (1.0 / _SUBSTEP_DT)   # Chipmunk: error left after 1 s
+@dataclass(frozen=True)
+class Physics:
+    """The free constants of the model, fitted to EvoGym by ``python -m pgde_evaluator.calibrate`` on the
+    calibration part of its reference (docs/simulator.md: how, and what each did to the agreement)."""
+    substeps: int = 4               # Chipmunk steps per env step (EvoGym: 30 RK4 steps of 1e-4 s)
+    iterations: int = 8             # solver iterations: fewer let the sequential solver push symmetric bodies sideways
+    k_soft: float = 3.0e5           # soft edge stiffness; EvoGym's 5e7 x 0.006, the share that pulls to the goal
+    relax_time: float = 0.009       # s: a spring's gap closes with this time; EvoGym's rest-length reset gives ~9 ms
+    friction: float = 0.4           # Coulomb friction of a point on terrain
+    point_radius: float = 0.035     # contact radius of a point mass
+
+
+PHYSICS = Physics()
+
+# Collision categories: robot points hit terrain, each other, rigid objects and the surfaces of soft
+# objects; a rigid object has one shape for terrain (expanded by r) and one for points (inset by r); a
+# soft object's points hit terrain only, and the robot meets the object at segments along its surface
+# edges, inset by r, so that it touches the object's true surface (as EvoGym's point-in-voxel test).
+CAT_TERRAIN, CAT_POINTS, CAT_RIGID_T, CAT_RIGID_P, CAT_OBJECT_POINTS, CAT_OBJECT_SURFACE = 1, 2, 4, 8, 16, 32
+
+
+def _bias(substep_dt: float) -> float:
+    """Chipmunk's error bias: the part of a penetration or joint error left after 1 s."""
+    return (1.0 - CONTACT_CORRECTION) ** (1.0 / substep_dt)
 
 
 @dataclass
@@ -118,24 +128,31 @@ def build_mesh(grid: np.ndarray, origin: tuple) -> Mesh:
     grid = np.asarray(grid)
     rows, cols = grid.shape
     x0, y0 = origin
-    index = {}
-
-    def point(r, c):                      # corner (r, c): r = 0 is the top edge of row 0
-        if (r, c) not in index:
-            index[(r, c)] = len(index)
-        return index[(r, c)]
-
     cells = [(r, c) for r in range(rows) for c in range(cols) if grid[r, c]]
-    # corners first, in row-major corner order, so point order does not depend on the voxel scan
-    for r, c in sorted({(r + dr, c + dc) for r, c in cells for dr in (0, 1) for dc in (0, 1)}):
-        point(r, c)
+
+    def corner_key(r, c, cell):
+        """Corner (r, c) of ``cell`` (r = 0 is the top edge of row 0).  Voxels meeting at a corner share
+        its point, except two that touch only there, diagonally: EvoGym gives each its own point."""
+        around = [(r + dr, c + dc) for dr in (-1, 0) for dc in (-1, 0)
+                  if 0 <= r + dr < rows and 0 <= c + dc < cols and grid[r + dr, c + dc]]
+        diagonal_only = len(around) == 2 and around[0][0] != around[1][0] and around[0][1] != around[1][1]
+        return (r, c, cell if diagonal_only else None)
+
+    # points numbered in row-major corner order, so the order does not depend on the voxel scan
+    keys = {corner_key(r + dr, c + dc, (r, c)) for r, c in cells for dr in (0, 1) for dc in (0, 1)}
+    index = {k: i for i, k in enumerate(sorted(keys, key=lambda k: (k[0], k[1], k[2] or (-1, -1))))}
+
+    def point(r, c, cell):
+        return index[corner_key(r, c, cell)]
+
     actuator_id = {cell: i for i, cell in enumerate(cl for cl in cells if grid[cl] in (H_ACT, V_ACT))}
 
     edges = {}                            # (i, j) -> list of (voxel type, is_diagonal, driving actuator)
     voxels = []
     for r, c in cells:
         t = int(grid[r, c])
-        tl, tr, br, bl = point(r, c), point(r, c + 1), point(r + 1, c + 1), point(r + 1, c)
+        tl, tr, br, bl = (point(r, c, (r, c)), point(r, c + 1, (r, c)), point(r + 1, c + 1, (r, c)),
+                          point(r + 1, c, (r, c)))
         voxels.append((tl, tr, br, bl))
         act = actuator_id.get((r, c))
         for i, j, kind in ((tl, tr, 'h'), (bl, br, 'h'), (tl, bl, 'v'), (tr, br, 'v'), (tl, br, 'd'),
@@ -143,13 +160,12 @@ def build_mesh(grid: np.ndarray, origin: tuple) -> Mesh:
             drives = act if (t == H_ACT and kind == 'h') or (t == V_ACT and kind == 'v') else None
             edges.setdefault((min(i, j), max(i, j)), []).append((t, kind == 'd', drives))
 
-    inv = {v: k for k, v in index.items()}
-    points = np.array([(x0 + c * VOXEL, y0 + (rows - r) * VOXEL) for r, c in (inv[i] for i in range(len(inv)))])
+    points = np.array([(x0 + c * VOXEL, y0 + (rows - r) * VOXEL) for r, c, _ in index])
     springs, stiffness, limit, act_rows = [], [], [], []
     for n, ((i, j), users) in enumerate(edges.items()):
         springs.append((i, j))
         stiffness.append(np.mean([EDGE_STIFFNESS[t] * (DIAGONAL_RATIO[t] if diag else 1.0)
-                                  for t, diag, _ in users]))
+                                  for t, diag, _ in users]))     # relative to a soft edge
         limit.append(min(TRAVEL_LIMIT[t] for t, _, _ in users))
         drivers = [a for _, _, a in users if a is not None]
         if drivers:
@@ -196,37 +212,35 @@ class World:
     """
 
     def __init__(self, robot: np.ndarray, start_voxel: tuple, terrain_boxes=(), soft_objects=(),
-                 rigid_objects=()):
+                 rigid_objects=(), physics: Physics = PHYSICS):
+        self.physics = physics
         self.space = space = pymunk.Space()
         space.gravity = (0.0, -GRAVITY)
         space.damping = math.exp(-DRAG)
-        space.iterations = SOLVER_ITERATIONS
+        space.iterations = physics.iterations
         space.collision_slop = COLLISION_SLOP
-        space.collision_bias = _BIAS
+        self._substep_dt = ENV_DT / physics.substeps
+        space.collision_bias = _bias(self._substep_dt)
         self._n_dyn = 0
         self._bodies = []                 # dynamic bodies, in state-array order
         self._group = 0
 
-        for x0, y0, x1, y1 in terrain_boxes:
-            self._add_box(space.static_body, (x0, y0, x1, y1), -POINT_RADIUS, CAT_TERRAIN,
-                          CAT_POINTS | CAT_RIGID_T)
+        r = physics.point_radius
+        floor = (-FLOOR_HALF_WIDTH, -1.0, FLOOR_HALF_WIDTH, 0.0)
+        for x0, y0, x1, y1 in (floor, *terrain_boxes):
+            self._add_box(space.static_body, (x0, y0, x1, y1), -r, CAT_TERRAIN,
+                          CAT_POINTS | CAT_RIGID_T | CAT_OBJECT_POINTS)
 
         self.objects = [self._add_mesh(build_mesh(g, o), pins) for g, o, pins in soft_objects]
         self.rigid = [self._add_rigid(box) for box in rigid_objects]
 
-        sx, sy = start_voxel[0] * VOXEL, start_voxel[1] * VOXEL
-        mesh = build_mesh(robot, (sx, sy))
-        if self.objects and _min_distance(mesh.points, np.concatenate([o.mesh.points for o in self.objects])) \
-                < 2 * POINT_RADIUS:
-            # starting on a simulated object (BridgeWalker's deck): rest on it instead of inside it
-            mesh = build_mesh(robot, (sx, sy + 2 * POINT_RADIUS))
-        self.robot = self._add_mesh(mesh, None)
+        mesh = build_mesh(robot, (start_voxel[0] * VOXEL, start_voxel[1] * VOXEL))
+        self.robot = self._add_mesh(mesh, None, robot=True)
         self._robot_bodies = self._bodies[self.robot.sl]
         self._act_springs = [self.robot.springs[i]._constraint for i in mesh.act_springs]
         self._act_rest = mesh.rest[mesh.act_springs]
         self._act_matrix = mesh.act_matrix
         # EvoGym holds an actuated edge within its travel limit: the target length is clipped to it
-        self._act_low, self._act_high = 1.0 - mesh.limit[mesh.act_springs], 1.0 + mesh.limit[mesh.act_springs]
 
         self._buf = pymunk.batch.Buffer()
         self._fields = pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY
@@ -251,9 +265,17 @@ class World:
         shape.filter = pymunk.ShapeFilter(categories=category, mask=mask)
         self.space.add(shape)
 
-    def _add_mesh(self, mesh: Mesh, pinned) -> SoftBody:
-        space = self.space
+    def _add_mesh(self, mesh: Mesh, pinned, robot: bool = False) -> SoftBody:
+        """The mesh's points and springs.  The robot collides with itself (EvoGym does): only points
+        joined by a spring, or starting within contact distance of each other (two voxels touching
+        diagonally), are kept from colliding; its actuated edges are held to their travel limit by a
+        joint, since their targets (initial length x action, up to 1.6) go past it.  A soft object's
+        points share one Chipmunk group (no self-collision) and it gets surface segments."""
+        space, physics = self.space, self.physics
         self._group += 1
+        group = 0 if robot else self._group
+        category, mask = ((CAT_POINTS, CAT_TERRAIN | CAT_POINTS | CAT_RIGID_P | CAT_OBJECT_SURFACE) if robot
+                          else (CAT_OBJECT_POINTS, CAT_TERRAIN))
         pinned = np.zeros(len(mesh.points), bool) if pinned is None else np.asarray(pinned, bool)
         start = self._n_dyn
         dyn_index = np.full(len(mesh.points), -1)
@@ -267,28 +289,72 @@ class World:
                 self._n_dyn += 1
                 self._bodies.append(b)
             b.position = (float(x), float(y))
-            shape = pymunk.Circle(b, POINT_RADIUS)
-            shape.friction = FRICTION
-            shape.filter = pymunk.ShapeFilter(group=self._group, categories=CAT_POINTS,
-                                              mask=CAT_TERRAIN | CAT_POINTS | CAT_RIGID_P)
+            shape = pymunk.Circle(b, physics.point_radius)
+            shape.friction = physics.friction
+            shape.filter = pymunk.ShapeFilter(group=group, categories=category, mask=mask)
             space.add(b, shape)
             bodies.append(b)
         soft = SoftBody(mesh=mesh, sl=slice(start, self._n_dyn), pinned=pinned, dyn_index=dyn_index)
-        c_crit = 2.0 * np.sqrt(mesh.stiffness * POINT_MASS / 2.0)   # reduced mass of two unit masses
-        for (i, j), rest, k, c, lim in zip(mesh.springs, mesh.rest, mesh.stiffness, DAMPING_RATIO * c_crit,
-                                           mesh.limit):
+        k = physics.k_soft * mesh.stiffness
+        c = spring_damping(k, self._substep_dt, physics.relax_time)
+        bias = _bias(self._substep_dt)
+        held = set(mesh.act_springs.tolist()) if robot else set()
+        for n, ((i, j), rest, k_ij, c_ij, lim) in enumerate(zip(mesh.springs, mesh.rest, k, c, mesh.limit)):
             a, b = bodies[i], bodies[j]
             if pinned[i] and pinned[j]:
                 soft.springs.append(None)     # both ends held by fixed terrain: nothing to simulate
                 continue
-            spring = pymunk.DampedSpring(a, b, (0, 0), (0, 0), float(rest), float(k), float(c))
+            spring = pymunk.DampedSpring(a, b, (0, 0), (0, 0), float(rest), float(k_ij), float(c_ij))
+            spring.collide_bodies = False
             space.add(spring)
-            if lim <= HARD_LIMIT_MAX:
+            if lim <= HARD_LIMIT_MAX or n in held:
                 slide = pymunk.SlideJoint(a, b, (0, 0), (0, 0), float(rest * (1 - lim)), float(rest * (1 + lim)))
-                slide.error_bias = _BIAS
+                slide.error_bias = bias
                 space.add(slide)
             soft.springs.append(spring)
+        if not robot:
+            self._add_surface(mesh, bodies, pinned)
+        if robot:
+            joined = {tuple(sorted(ij)) for ij in mesh.springs.tolist()}
+            near = np.argwhere(_pair_distances(mesh.points) < 2 * physics.point_radius)
+            for i, j in near[near[:, 0] < near[:, 1]].tolist():
+                if (i, j) not in joined:      # a no-op constraint whose only job is to keep i and j apart
+                    keep_apart = pymunk.DampedSpring(bodies[i], bodies[j], (0, 0), (0, 0), 0.0, 0.0, 0.0)
+                    keep_apart.collide_bodies = False
+                    space.add(keep_apart)
         return soft
+
+    def _add_surface(self, mesh: Mesh, bodies, pinned) -> None:
+        """A segment along every outer edge of a soft object (but those held at both ends by fixed terrain,
+        which covers them), on the body of the edge's first point
+        (points do not rotate, so it keeps its direction; it follows that point, and the edge's other
+        point to within the edge's stretch), moved inwards by the point radius.  Each segment knows its
+        neighbours along the surface, so that a point sliding over a joint is not caught on it."""
+        r = self.physics.point_radius
+        owners = {}
+        for v, corners in enumerate(mesh.voxels.tolist()):      # corners clockwise: edges a -> b
+            for a, b in zip(corners, corners[1:] + corners[:1]):
+                owners.setdefault(frozenset((a, b)), []).append((v, a, b))
+        edges = {}                                              # first point -> (a, b, inset start, inset end)
+        for users in owners.values():
+            v, a, b = users[0]
+            if len(users) > 1 or (pinned[a] and pinned[b]):
+                continue                                        # inside the object, or against terrain
+            pa, pb = mesh.points[a], mesh.points[b]
+            inward = mesh.points[mesh.voxels[v]].mean(0) - (pa + pb) / 2
+            inward *= r / np.linalg.norm(inward)
+            edges[a] = (a, b, pa + inward, pb + inward)
+        ends = {b: start for a, b, start, _ in edges.values()}  # last point -> start of the edge ending there
+        for a, b, start, end in edges.values():
+            origin = mesh.points[a]
+            seg = pymunk.Segment(bodies[a], tuple(start - origin), tuple(end - origin), 0.0)
+            prev_start = ends.get(a)
+            next_end = edges[b][3] if b in edges else None
+            if prev_start is not None and next_end is not None:
+                seg.set_neighbors(tuple(prev_start - origin), tuple(next_end - origin))
+            seg.friction = 1.0                                  # as terrain: the robot point's friction decides
+            seg.filter = pymunk.ShapeFilter(categories=CAT_OBJECT_SURFACE, mask=CAT_POINTS)
+            self.space.add(seg)
 
     def _add_rigid(self, box) -> RigidObject:
         x0, y0, x1, y1 = box
@@ -299,8 +365,9 @@ class World:
         body.position = ((x0 + x1) / 2, (y0 + y1) / 2)
         self.space.add(body)
         self._bodies.append(body)
-        self._add_box(body, box, POINT_RADIUS, CAT_RIGID_T, CAT_TERRAIN)     # touches terrain at its surface
-        self._add_box(body, box, -POINT_RADIUS, CAT_RIGID_P, CAT_POINTS)     # points touch its surface
+        r = self.physics.point_radius
+        self._add_box(body, box, r, CAT_RIGID_T, CAT_TERRAIN)      # touches terrain at its surface
+        self._add_box(body, box, -r, CAT_RIGID_P, CAT_POINTS)      # points touch its surface
         obj = RigidObject(body=body, size=(w, h), index=self._n_dyn)
         self._n_dyn += 1
         return obj
@@ -312,11 +379,10 @@ class World:
 
     def step(self, action: np.ndarray) -> None:
         """Advance one env step with ``action`` (already clipped to [0.6, 1.6], one per actuator)."""
-        ratio = np.minimum(np.maximum(self._act_matrix @ action, self._act_low), self._act_high)
-        for spring, rest in zip(self._act_springs, (self._act_rest * ratio).tolist()):
+        for spring, rest in zip(self._act_springs, (self._act_rest * (self._act_matrix @ action)).tolist()):
             _set_rest_length(spring, rest)
-        for _ in range(SUBSTEPS):
-            _space_step(self._cp_space, _SUBSTEP_DT)
+        for _ in range(self.physics.substeps):
+            _space_step(self._cp_space, self._substep_dt)
         self.time += ENV_DT
         self._read()
 
@@ -367,5 +433,17 @@ _set_rest_length = _cp.cpDampedSpringSetRestLength
 _space_step = _cp.cpSpaceStep
 
 
-def _min_distance(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.sqrt(((a[:, None, :] - b[None, :, :]) ** 2).sum(-1)).min())
+def spring_damping(k, substep_dt: float, relax_time: float):
+    """Damping of a spring of stiffness ``k`` between two unit masses such that, in Chipmunk's step
+    (spring impulse k x h, then the relative velocity kept with factor d = exp(-c h / m)), the gap x
+    closes at the rate x / relax_time: the creep velocity v = k x h d / (m (1 - d)) gives
+    d = 1 / (1 + k h relax_time / m), whatever k.  EvoGym's springs behave so (each substep resets
+    the rest length to 0.6 % of the way to the goal; the full stiffness within the substep acts as
+    damping), with nearly the same time for every stiffness."""
+    m = POINT_MASS / 2.0                  # reduced mass of two unit masses
+    return m / substep_dt * np.log1p(np.asarray(k) * substep_dt * relax_time / m)
+
+
+def _pair_distances(points: np.ndarray) -> np.ndarray:
+    return np.sqrt(((points[:, None, :] - points[None, :, :]) ** 2).sum(-1))
+

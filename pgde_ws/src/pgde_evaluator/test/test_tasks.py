@@ -152,15 +152,15 @@ def test_floor_observation_sees_the_steps_below():
     assert f[5] == pytest.approx(0.5) and f[6] == pytest.approx(0.05) and f[0] == pytest.approx(0.5)
 
 
-def test_falling_off_the_world_ends_the_episode():
-    from pgde_evaluator.tasks.base import OUT_OF_WORLD_Y
+def test_off_the_edge_of_the_world_lands_on_evogyms_floor():
+    # EvoGym has a ground plane at y = 0 under every world: a robot thrown over Walker's left edge lands
+    # on it (one voxel below the terrain) and goes on, as 133 of EvoGym's 390 reference Walker runs do.
     env = make('Walker-v0')
     env.reset(seed=0)
-    env.unwrapped.sim.push_robot((-6.0, 6.0))   # thrown over Walker's left edge
-    for step in range(500):
+    env.unwrapped.sim.push_robot((-6.0, 6.0))
+    for _ in range(300):
         _, _, term, trunc, _ = env.step(np.ones(env.action_space.shape))
-        if term or trunc:
-            break
-    x, y = env.unwrapped.com()
-    assert term and not trunc and step < 499
-    assert x < 0 and y < OUT_OF_WORLD_Y
+        assert not (term or trunc)
+    p = env.unwrapped.sim.robot_pos()
+    assert p[:, 0].max() < 0                              # left of the terrain
+    assert p[:, 1].min() == pytest.approx(0.0, abs=0.01)   # resting on the floor, not falling

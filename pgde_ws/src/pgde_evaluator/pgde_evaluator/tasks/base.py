@@ -26,10 +26,6 @@ from ..terrain import TaskWorld, load_world
 FLOOR_COLUMNS = 11          # EvoGym's floor observation width (voxel columns)
 FLOOR_CLIP = 0.5            # EvoGym's clip of the floor distance
 TWO_PI = 2.0 * math.pi
-# Every world's terrain lies at y >= 0; a robot whose centre of mass is this far below has fallen
-# off the world (e.g. over Walker's left edge) and would otherwise fall forever, keeping its
-# horizontal speed and collecting Δx reward for nothing.  Such an episode ends there.
-OUT_OF_WORLD_Y = -0.5
 
 
 class VoxelEnv(gym.Env):
@@ -44,8 +40,9 @@ class VoxelEnv(gym.Env):
     task: str = ''
     max_steps: int = 500
 
-    def __init__(self, body, render_mode: str | None = None):
+    def __init__(self, body, render_mode: str | None = None, physics: sim.Physics = sim.PHYSICS):
         self.body = check_valid(body)
+        self.physics = physics
         if render_mode not in (None, 'rgb_array'):
             raise ValueError(f'render_mode must be None or "rgb_array", got {render_mode!r}')
         self.render_mode = render_mode
@@ -96,7 +93,6 @@ class VoxelEnv(gym.Env):
         if not np.isfinite(self._c).all():   # never seen in the stability sweep; fail loudly if it happens
             raise FloatingPointError(f'{self.task}: simulation became non-finite at t={self.sim.time:.3f}')
         reward, terminated = self._reward()
-        terminated = terminated or self._c[1] < OUT_OF_WORLD_Y
         return self._observe(), float(reward), bool(terminated), False, {}
 
     def render(self):
@@ -108,7 +104,8 @@ class VoxelEnv(gym.Env):
     # ---- pieces ------------------------------------------------------------------------------------
     def _make_sim(self) -> sim.World:
         return sim.World(self.body, self.world.start_voxel, terrain_boxes=self._terrain_boxes,
-                         soft_objects=self.world.soft_objects(), rigid_objects=self.world.rigid_boxes())
+                         soft_objects=self.world.soft_objects(), rigid_objects=self.world.rigid_boxes(),
+                         physics=self.physics)
 
     def _start_pose(self) -> None:
         p0 = self.sim.pos0[self.sim.robot.sl]
@@ -129,12 +126,20 @@ class VoxelEnv(gym.Env):
         return (self._r[:, :2] - self._c[:2]).T.ravel()
 
     def ort(self) -> float:
-        """Best-fit rotation of the points about the centre of mass relative to the start pose."""
+        """EvoGym's orientation estimate: the mean over points of the angle between each point's
+        direction from the centre of mass now and at the start, weighted by its start distance,
+        taken as clockwise (2 pi minus it) when the summed cross products say so.  A body that only
+        deforms reads a small angle too, which is what EvoGym's flip checks see."""
         r = self._r[:, :2] - self._c[:2]
         r0 = self._r0
-        cross = float(r0[:, 0] @ r[:, 1] - r0[:, 1] @ r[:, 0])
-        dot = float(r0[:, 0] @ r[:, 0] + r0[:, 1] @ r[:, 1])
-        return math.atan2(cross, dot) % TWO_PI
+        mag0 = np.sqrt((r0 * r0).sum(1))
+        mag = np.sqrt((r * r).sum(1))
+        ok = mag0 * mag > 1e-12
+        u = r[ok] / mag[ok, None]
+        u0 = r0[ok] / mag0[ok, None]
+        angle = float((np.arccos(np.clip((u * u0).sum(1), -1.0, 1.0)) * mag0[ok]).sum() / mag0.sum())
+        cross = float((u[:, 0] * u0[:, 1] - u[:, 1] * u0[:, 0]).sum())
+        return TWO_PI - angle if cross > 0 else angle
 
     def floor(self) -> np.ndarray:
         x, y = self._c[0], self._c[1]
