@@ -1,8 +1,13 @@
 """Evaluator capacity: an evaluator node with max_concurrent_goals N serves N goals at once in worker
 processes, advertises N on <action>/capacity, and the evolver's pool keeps N goals in flight on it;
-the results are those of the same evaluations one at a time."""
+the results are those of the same evaluations one at a time; a worker that dies fails its goal only."""
+
+import signal
+import threading
+import time
 
 import numpy as np
+import psutil
 import pytest
 
 from pgde_core import sample_random_body
@@ -77,3 +82,38 @@ def test_a_capacity_below_one_stops_the_node_with_a_clear_message(processes, val
     proc.proc.wait(WAIT_S)
     assert proc.proc.returncode == 2
     assert 'max_concurrent_goals' in proc.output()
+
+
+def test_a_dead_worker_fails_its_goal_only_and_is_replaced(ros_node, processes):
+    from rclpy.action import ActionClient
+    node = start_evaluator(processes, 'fragile', 2)
+    client = ActionClient(ros_node, EvaluateMorphology, '/pgde/fragile/evaluate')
+    assert client.wait_for_server(timeout_sec=WAIT_S)
+    assert wait_for(lambda: 'serving' in node.output(), WAIT_S)
+    long, short = candidates(2)
+
+    def send(cand, steps):
+        future = client.send_goal_async(EvaluateMorphology.Goal(body=body_to_msg(cand.body, body_id=cand.id),
+                                                                train_steps=steps, seed=cand.seed))
+        assert wait_for(future.done, WAIT_S) and future.result().accepted
+        result = future.result().get_result_async()
+        assert wait_for(result.done, WAIT_S)
+        return result.result().result.evaluation
+
+    workers = [p for p in psutil.Process(node.pid).children() if 'spawn_main' in ' '.join(p.cmdline())]
+    assert len(workers) == 2, workers
+    outcome = {}
+    waiter = threading.Thread(target=lambda: outcome.update(ev=send(long, 10_000_000)))
+    waiter.start()
+    busy = None
+    deadline = time.monotonic() + WAIT_S
+    while busy is None and time.monotonic() < deadline:  # the worker that evaluates is the one using CPU
+        before = [w.cpu_times().user for w in workers]
+        time.sleep(0.5)
+        used = [w.cpu_times().user - b for w, b in zip(workers, before)]
+        busy = workers[used.index(max(used))] if max(used) > 0.2 else None
+    assert busy is not None, 'no worker took the goal'
+    busy.send_signal(signal.SIGKILL)
+    waiter.join(WAIT_S)
+    assert not outcome['ev'].ok and 'worker process died' in outcome['ev'].error, outcome['ev']
+    assert send(short, 1000).ok, 'the node goes on serving, with a fresh worker'

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import multiprocessing
 import queue
+import signal
 from typing import Optional
 
 from .evaluation import Cancelled, EvaluationOutcome, evaluate_body, warm_up
@@ -22,6 +23,9 @@ POLL_S = 0.05   # how often a waiting goal thread looks at should_cancel
 
 def _serve(conn, cancel, warm_up_task: Optional[str], mode: str):
     """A worker's life: warm up, then evaluate each request that comes down ``conn`` until None."""
+    # The node stops its workers (cancel flag, then None); a Ctrl-C in a terminal reaches the whole
+    # process group, and a worker that died of it would be replaced while the node shuts down.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     if warm_up_task:
         warm_up(warm_up_task, mode)
     conn.send(('ready',))
