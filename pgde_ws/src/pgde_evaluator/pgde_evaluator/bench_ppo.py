@@ -24,7 +24,8 @@ import torch
 from pgde_core import SPEED_BOT
 
 from . import ppo
-from .evaluation import DEFAULT_STEPS, SimClock, evaluate_body, make_env, random_policy_return, rollout, seed32
+from .episodes import SimClock, make_env, rollout, seed32
+from .evaluation import DEFAULT_STEPS, evaluate_body, random_policy_return
 
 TASK = 'pgde/Walker-v0'
 EVOGYM_SPEED_BOT_WALKER_50K = 3.35  # shared/TASKS.md: EvoGym's PPO example, 50k steps

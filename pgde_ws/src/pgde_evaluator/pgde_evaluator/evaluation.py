@@ -23,10 +23,11 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
-import gymnasium
 import numpy as np
 
 from pgde_core import check_valid, sample_random_body
+
+from .episodes import CancelFn, SimClock, check_task, make_env, rollout, seed32
 
 EVALUATION_MODES = ('ppo', 'open_loop')
 DEFAULT_MODE = 'ppo'
@@ -41,11 +42,6 @@ MAX_STEPS = 100_000_000
 WARM_UP_STEPS = 512
 
 ProgressFn = Callable[[int, int, float], None]
-CancelFn = Callable[[], bool]
-
-
-class Cancelled(Exception):
-    """The evaluation was stopped because ``should_cancel`` returned True."""
 
 
 @dataclass(frozen=True)
@@ -57,57 +53,6 @@ class EvaluationOutcome:
     learn_time_s: float   # the rest: policy inference, PPO updates, search bookkeeping
     # The fitted controller (reset(), __call__(obs) -> action), for rendering; not part of equality.
     controller: Optional[object] = field(default=None, compare=False, repr=False)
-
-
-class SimClock:
-    """Time and steps spent in the simulator, summed over every env of one evaluation."""
-
-    def __init__(self):
-        self.seconds = 0.0
-        self.steps = 0
-
-
-class TimedEnv(gymnasium.Wrapper):
-    """Adds the time spent in reset/step, and the number of steps, to a :class:`SimClock`."""
-
-    def __init__(self, env, clock: SimClock):
-        super().__init__(env)
-        self.clock = clock
-
-    def reset(self, **kwargs):
-        t0 = time.perf_counter()
-        out = self.env.reset(**kwargs)
-        self.clock.seconds += time.perf_counter() - t0
-        return out
-
-    def step(self, action):
-        t0 = time.perf_counter()
-        out = self.env.step(action)
-        self.clock.seconds += time.perf_counter() - t0
-        self.clock.steps += 1
-        return out
-
-
-def task_ids() -> tuple:
-    import pgde_evaluator.tasks as tasks  # registers the pgde/* ids with gymnasium
-    return tuple(tasks.TASK_IDS)
-
-
-def check_task(task: str) -> str:
-    known = task_ids()
-    if task not in known:
-        raise ValueError(f'unknown task {task!r}; known tasks: {", ".join(known)}')
-    return task
-
-
-def make_env(body: np.ndarray, task: str, clock: SimClock) -> TimedEnv:
-    """The task's env for ``body``, timed into ``clock``."""
-    return TimedEnv(gymnasium.make(check_task(task), body=body), clock)
-
-
-def seed32(seed: int, offset: int = 0) -> int:
-    """A 32-bit seed (numpy and sb3 need one) from any integer seed plus an offset."""
-    return (int(seed) + offset) % 2**32
 
 
 def check_request(body, task: str, mode: str, steps: int) -> np.ndarray:
@@ -130,7 +75,7 @@ def evaluate_body(body, task: str = DEFAULT_TASK, mode: str = DEFAULT_MODE, step
 
     ``steps`` None means ``DEFAULT_STEPS[mode]``.  ``progress(steps_done, total,
     mean_return)`` is called as fitting goes on; ``should_cancel()`` is polled and
-    :class:`Cancelled` raised when it returns True.  Raises
+    :class:`~pgde_evaluator.episodes.Cancelled` raised when it returns True.  Raises
     ``pgde_core.InvalidBodyError`` for a bad body and ``ValueError`` for an unknown
     task or mode or a non-positive budget.
     """
@@ -165,20 +110,6 @@ def warm_up(task: str = DEFAULT_TASK, mode: str = DEFAULT_MODE) -> float:
     t0 = time.perf_counter()
     evaluate_body(sample_random_body(np.random.default_rng(0)), task, mode, WARM_UP_STEPS, seed=0)
     return time.perf_counter() - t0
-
-
-def rollout(env, controller, seed: int, should_cancel: Optional[CancelFn] = None) -> float:
-    """Return of one episode of ``controller`` on ``env`` reset with ``seed``."""
-    obs, _ = env.reset(seed=seed)
-    controller.reset()
-    total, done = 0.0, False
-    while not done:
-        if should_cancel is not None and should_cancel():
-            raise Cancelled('evaluation cancelled')
-        obs, reward, terminated, truncated, _ = env.step(controller(obs))
-        total += float(reward)
-        done = terminated or truncated
-    return total
 
 
 class RandomController:

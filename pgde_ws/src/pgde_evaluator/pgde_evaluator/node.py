@@ -41,8 +41,8 @@ from pgde_interfaces.action import EvaluateMorphology
 from pgde_interfaces.msg import Evaluation, EvaluatorCapacity
 from pgde_core.ros_conversion import CAPACITY_QOS, body_from_msg, capacity_topic
 
-from .evaluation import (DEFAULT_MODE, DEFAULT_STEPS, DEFAULT_TASK, EVALUATION_MODES, Cancelled, check_task,
-                         evaluate_body, warm_up)
+from .episodes import Cancelled, check_task
+from .evaluation import DEFAULT_MODE, DEFAULT_STEPS, DEFAULT_TASK, EVALUATION_MODES, evaluate_body, warm_up
 from .workers import WorkerPool
 
 # name -> (default, description): every parameter of the node, in one place.

@@ -19,7 +19,7 @@ import numpy as np
 
 from pgde_core import ACTUATORS, V_ACT
 
-from .evaluation import make_env, rollout, seed32
+from .episodes import make_env, rollout, seed32
 
 A_MID, A_AMP = 1.1, 0.5           # the whole action box [0.6, 1.6]
 T_MIN, T_MAX = 6.0, 120.0         # gait period range in env steps (0.018-0.36 s of EvoGym time), log-uniform

@@ -19,7 +19,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-from .evaluation import Cancelled, make_env, rollout, seed32
+from .episodes import Cancelled, make_env, rollout, seed32
 
 # Parallel envs stepped in-process (DummyVecEnv).  EvoGym 1.0 used 4; 16 short rollouts give the same
 # 512-step update with a quarter of sb3's per-step overhead (policy inference batched over 16 envs).

@@ -16,7 +16,8 @@ import queue
 import signal
 from typing import Optional
 
-from .evaluation import Cancelled, EvaluationOutcome, evaluate_body, warm_up
+from .episodes import Cancelled
+from .evaluation import EvaluationOutcome, evaluate_body, warm_up
 
 POLL_S = 0.05   # how often a waiting goal thread looks at should_cancel
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from pgde_core import SPEED_BOT, InvalidBodyError
-from pgde_evaluator.evaluation import (DEFAULT_STEPS, EVALUATION_MODES, Cancelled, EvaluationOutcome, evaluate_body,
+from pgde_evaluator.episodes import Cancelled
+from pgde_evaluator.evaluation import (DEFAULT_STEPS, EVALUATION_MODES, EvaluationOutcome, evaluate_body,
                                        random_policy_return)
 from pgde_evaluator.open_loop import PeriodicGait
 

@@ -5,7 +5,8 @@ import pytest
 
 from pgde_core import SPEED_BOT
 from pgde_evaluator import ppo
-from pgde_evaluator.evaluation import Cancelled, evaluate_body, random_policy_return, warm_up
+from pgde_evaluator.episodes import Cancelled
+from pgde_evaluator.evaluation import evaluate_body, random_policy_return, warm_up
 
 WALKER = 'pgde/Walker-v0'
 ROLLOUT = ppo.N_ENVS * ppo.PPO_KWARGS['n_steps']  # env steps per PPO update
