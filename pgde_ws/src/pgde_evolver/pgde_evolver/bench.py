@@ -10,7 +10,7 @@ in-process :func:`run_evolution`: evaluate_batch calls pgde_evaluator's evaluate
 serially, generate is an in-process OffspringGenerator (one per worker), and a BagRecorder
 writes ``<out>/<task>/<method>/seed<k>.mcap`` (the run's progress lines go to seed<k>.log).
 Resumable: a run whose bag holds its whole budget is not run again; a partial bag (killed
-bench) is continued from its last complete generation (RunState.from_bag).  Then the tables and plots (bench_report) are written to
+bench) is continued from its last complete generation (BagContents.resume_state).  Then the tables and plots (bench_report) are written to
 ``<out>/report`` (or --report-dir), and --json prints {"task": {"method": [best per seed]}}
 as the last line.
 
@@ -297,7 +297,8 @@ def _generator(weights: Optional[str]):
 
 def run_one(job: dict) -> dict:
     """Run (or continue) one run; returns what the progress line and the report need, never raises."""
-    from .loop import RunState, run_evolution
+    from .bag import read_run
+    from .loop import run_evolution
     from .recording import BagRecorder, resumed_bag_path
     t0 = time.monotonic()
     spec, config, out = job['spec'], EvolutionConfig.from_dict(job['config']), Path(job['out'])
@@ -307,7 +308,7 @@ def run_one(job: dict) -> dict:
         resume, path, copy_from = None, bag, None
         if job.get('resume_from'):
             copy_from = Path(job['resume_from'])
-            resume = RunState.from_bag(copy_from, config)
+            resume = read_run(copy_from).resume_state(config)
             path, info['resumed'] = resumed_bag_path(bag), True
         elif bag.exists():  # a bag without a readable run in it (died before RunInfo)
             bag.unlink()

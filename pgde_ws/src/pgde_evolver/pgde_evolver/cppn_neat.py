@@ -46,7 +46,7 @@ import numpy as np
 
 from pgde_core import InvalidBodyError, body_hash, check_valid
 
-from .loop import STREAM_CPPN  # the per-generation seed of NEAT's random (loop.py's streams)
+from .streams import STREAM_CPPN  # the per-generation seed of NEAT's random
 
 # ---------------------------------------------------------------------------------------------
 # Constants of the method (one place).

@@ -39,15 +39,9 @@ from pgde_core import InvalidBodyError, body_hash, check_valid, mutate, render_a
 
 from . import __version__
 from .config import PARENT_ATTEMPTS, RANDOM_BODY_ATTEMPTS, EvolutionConfig
+from .streams import (STREAM_CPPN_FALLBACK, STREAM_FALLBACK, STREAM_GENERATOR, STREAM_INIT, STREAM_MUTATION,
+                      STREAM_RANDOM, evaluation_seed)
 
-# Independent random streams of one generation: np.random.default_rng([seed, generation, STREAM]).
-# STREAM_CPPN seeds NEAT's (Python) random per generation; STREAM_CPPN_FALLBACK draws random bodies
-# for cppn slots NEAT leaves empty.
-(STREAM_INIT, STREAM_MUTATION, STREAM_GENERATOR, STREAM_FALLBACK, STREAM_RANDOM, STREAM_CPPN,
- STREAM_CPPN_FALLBACK) = range(7)
-# Evaluation seeds: SeedSequence([seed, STREAM_EVAL_SEED, candidate index]); kept below 2^31 so
-# every consumer (numpy legacy seeding, gymnasium, torch, int32 fields) accepts it.
-STREAM_EVAL_SEED = 100
 ORIGINS = ('init', 'mutation', 'diffusion', 'random', 'cppn')
 
 
@@ -142,7 +136,7 @@ def allocate(n: int, p_m: float) -> Tuple[int, int]:
 
 # ---------------------------------------------------------------------------------------------
 # Run state: what a generation needs from the past.  The live loop and a resume from a bag
-# build it the same way (RunState.apply on each GenerationSummary).
+# (bag.read_run(path).resume_state()) build it the same way (RunState.apply on each GenerationSummary).
 
 @dataclass(eq=False)
 class RunState:
@@ -196,24 +190,12 @@ class RunState:
         state.pending_report = pending_report
         return state
 
-    @classmethod
-    def from_bag(cls, path, config: Optional[EvolutionConfig] = None) -> 'RunState':
-        """The state at the last complete generation of a recorded run (see bag.read_run)."""
-        from .bag import read_run  # bag reading needs rclpy; the loop itself does not
-        return read_run(path).resume_state(config)
-
 
 # ---------------------------------------------------------------------------------------------
 # Offspring operators.
 
 def _rng(config: EvolutionConfig, generation: int, stream: int) -> np.random.Generator:
     return np.random.default_rng([config.seed, generation, stream])
-
-
-def evaluation_seed(run_seed: int, index: int) -> int:
-    """Seed of the index-th evaluation of a run (deterministic, independent of everything else)."""
-    state = np.random.SeedSequence([run_seed, STREAM_EVAL_SEED, index]).generate_state(1)[0]
-    return int(state) & 0x7FFFFFFF
 
 
 def _random_new_body(rng, seen: Set[str], shape) -> Tuple[np.ndarray, str]:

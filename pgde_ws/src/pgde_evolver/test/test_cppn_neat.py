@@ -7,6 +7,7 @@ import pytest
 
 from pgde_core import body_hash, is_valid
 from pgde_evolver import cppn_neat
+from pgde_evolver.bag import read_run
 from pgde_evolver.config import METHODS, EvolutionConfig
 from pgde_evolver.cppn_neat import CppnNeat, CppnNeatMismatch
 from pgde_evolver.loop import RunState, run_evolution
@@ -146,7 +147,7 @@ def test_resume_from_a_crashed_bag_equals_uninterrupted(fakes, tmp_path, crash_a
     rec = BagRecorder(bag)  # never closed: the process "died"
     with pytest.raises(fakes.Crash):
         run_evolution(cfg, first.evaluate, None, observers=[rec], progress=None)
-    state = RunState.from_bag(bag)
+    state = read_run(bag).resume_state()
     second = fakes.Evaluator()
     resumed = run_evolution(cfg, second.evaluate, None, resume=state, progress=None)
     assert key(resumed.summaries) == key(full.summaries)

@@ -12,7 +12,7 @@ import pytest
 
 from pgde_evolver.bag import BagError, read_records, read_run, summary_table
 from pgde_evolver.config import EvolutionConfig
-from pgde_evolver.loop import RunState, run_evolution
+from pgde_evolver.loop import run_evolution
 from pgde_evolver.messages import TOPIC_BEST_BODY_IMAGE, TOPICS, schema_text, type_name
 from pgde_evolver.recording import BagRecorder, resumed_bag_path
 
@@ -163,7 +163,7 @@ def test_resume_equals_uninterrupted(fakes, tmp_path, crash_after, plain):
     with pytest.raises(fakes.Crash):
         run_evolution(cfg, first.evaluate_plain if plain else first.evaluate, fakes.FakeGenerator(),
                       observers=[rec], progress=None)
-    state = RunState.from_bag(bag)
+    state = read_run(bag).resume_state()
     assert state.generation == (crash_after - 10) // 10  # generation 0 has 10 evaluations, later ones 10
     reused = len(state.pending_results)
     assert reused == (0 if plain else crash_after - state.evaluations_used)
