@@ -22,7 +22,6 @@ busy unless --workers says otherwise); everything else is the same, so are the b
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import multiprocessing
@@ -32,158 +31,14 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence
+from typing import List, Optional, Sequence
 
-import yaml
-
+from .bench_presets import PRESETS, RunSpec, load_preset, run_config, run_specs
 from .config import METHODS, EvolutionConfig
 
-PRESETS = ('quick', 'standard', 'ppo-small', 'paper')
-TASK_PREFIX = 'pgde/'
 # Parameters that name a run rather than define it: a bag differing only in these is the same run.
 NAMING_PARAMETERS = ('run_id', 'record_dir')
 BAG_NAME = re.compile(r'^seed(\d+)\.mcap$')
-
-
-# ---------------------------------------------------------------------------------------------
-# Presets and run specifications.
-
-def preset_path(name: str) -> Path:
-    """params/bench-<name>.yaml (installed share dir, else the source tree), or a path to a YAML file."""
-    if name not in PRESETS:
-        return Path(name)
-    file = f'bench-{name}.yaml'
-    try:
-        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-        try:
-            installed = Path(get_package_share_directory('pgde_evolver')) / 'params' / file
-            if installed.is_file():
-                return installed
-        except (PackageNotFoundError, OSError):
-            pass
-    except ImportError:
-        pass
-    return Path(__file__).resolve().parent.parent / 'params' / file
-
-
-def load_preset(name: str) -> dict:
-    path = preset_path(name)
-    if not path.is_file():
-        raise ValueError(f'no preset {name!r}: {path} is not a file (presets: {", ".join(PRESETS)} or a YAML path)')
-    preset = yaml.safe_load(path.read_text()) or {}
-    if not isinstance(preset, dict):
-        raise ValueError(f'{path}: a preset is a YAML mapping')
-    known = {'seeds', 'budget', 'evaluator', 'evolution', 'workers', 'comparison', 'ablation', 'sweep_pm',
-             'sweep_eps_eta', 'generator'}
-    unknown = sorted(set(preset) - known)
-    if unknown:
-        raise ValueError(f'{path}: unknown preset key(s) {", ".join(unknown)}; known: {", ".join(sorted(known))}')
-    for group in ('comparison', 'ablation'):
-        for key in ('tasks', 'methods'):
-            preset.setdefault(group, {}).setdefault(key, [])
-        for m in preset[group]['methods']:
-            if m not in METHODS:
-                raise ValueError(f'{path}: {group} method {m!r} unknown; known: {", ".join(METHODS)}')
-    preset['source'] = str(path)
-    return preset
-
-
-def task_id(task: str) -> str:
-    return task if task.startswith(TASK_PREFIX) else TASK_PREFIX + task
-
-
-def short_task(task: str) -> str:
-    return task[len(TASK_PREFIX):] if task.startswith(TASK_PREFIX) else task
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    """One run: ``label`` names the bag folder (a method, or a method with overridden parameters)."""
-    task: str           # short name, e.g. 'Walker-v0'
-    label: str
-    method: str
-    seed: int
-    overrides: tuple = ()   # ((parameter, value), ...) on top of the preset's evolution settings
-    groups: tuple = ('comparison',)  # every part of the bench that asks for this run (Table I, II, sweeps)
-
-    def bag_path(self, out: Path) -> Path:
-        return Path(out) / self.task / self.label / f'seed{self.seed}.mcap'
-
-
-def budget_for(preset: dict, task: str) -> int:
-    budget = preset.get('budget', {})
-    if isinstance(budget, int):
-        return budget
-    return int(budget.get(task, budget.get('default', EvolutionConfig.budget)))
-
-
-def run_config(preset: dict, spec: RunSpec, out: Path) -> EvolutionConfig:
-    evaluator = preset.get('evaluator', {})
-    values = dict(preset.get('evolution') or {})
-    values.update(dict(spec.overrides))
-    values.update(method=spec.method, task=task_id(spec.task), seed=int(spec.seed),
-                  budget=budget_for(preset, spec.task), train_steps=int(evaluator.get('steps') or 0),
-                  run_id=f'{spec.label}-{spec.task}-s{spec.seed}',
-                  record_dir=str(spec.bag_path(out).parent))
-    return EvolutionConfig.from_dict(values)
-
-
-def _fmt_value(v: float) -> str:
-    return f'{v:g}'
-
-
-def sweep_label(base: str, overrides: Dict[str, float], defaults: EvolutionConfig) -> str:
-    """Label of a sweep run; a point equal to the base method's own settings is that method's run."""
-    changed = {k: v for k, v in overrides.items() if not math.isclose(float(v), float(getattr(defaults, k)))}
-    if not changed:
-        return base
-    names = {'p_m0': 'pm', 'epsilon': 'eps', 'eta': 'eta'}
-    return 'pgde-' + '-'.join(f'{names[k]}{_fmt_value(v)}' for k, v in overrides.items())
-
-
-def run_specs(preset: dict, methods: Optional[Sequence[str]] = None, tasks: Optional[Sequence[str]] = None,
-              seeds: Optional[Sequence[int]] = None, sweep_pm: Optional[Sequence[float]] = None,
-              sweep_eps_eta: bool = False) -> List[RunSpec]:
-    """Every run the preset (and the filters, and the sweep options) asks for, without repeats.
-
-    Seed-major order, so a bench stopped early has whole seeds of every method.
-    """
-    seeds = list(seeds if seeds is not None else preset.get('seeds', [0]))
-    keep_task = (lambda t: True) if not tasks else (lambda t: short_task(t) in {short_task(x) for x in tasks})
-    keep_method = (lambda m: True) if not methods else (lambda m: m in methods)
-    defaults = EvolutionConfig.from_dict(dict(preset.get('evolution') or {}))
-    cells = []  # (task, label, method, overrides, group)
-    for group in ('comparison', 'ablation'):
-        for task in preset[group]['tasks']:
-            for m in preset[group]['methods']:
-                if keep_task(task) and keep_method(m):
-                    cells.append((short_task(task), m, m, (), group))
-    if sweep_pm:
-        for task in (preset.get('sweep_pm') or {}).get('tasks', preset['ablation']['tasks']):
-            for p in sweep_pm:
-                label = sweep_label('pgde-fixed-ratio', {'p_m0': p}, defaults)
-                if keep_task(task):
-                    cells.append((short_task(task), label, 'pgde-fixed-ratio', (('p_m0', float(p)),), 'sweep_pm'))
-    if sweep_eps_eta:
-        grid = preset.get('sweep_eps_eta') or {}
-        for task in grid.get('tasks', []):
-            for eps in grid.get('epsilon', []):
-                for eta in grid.get('eta', []):
-                    over = {'epsilon': float(eps), 'eta': float(eta)}
-                    if keep_task(task):
-                        cells.append((short_task(task), sweep_label('pgde', over, defaults), 'pgde',
-                                      tuple(over.items()), 'sweep_eps_eta'))
-    specs, known = [], {}
-    for seed in seeds:
-        for task, label, method, over, group in cells:
-            key = (task, label, seed)
-            if key not in known:
-                known[key] = len(specs)
-                specs.append(RunSpec(task, label, method, int(seed), over, (group,)))
-            elif group not in specs[known[key]].groups:  # the same run asked by two groups is run once
-                first = specs[known[key]]
-                specs[known[key]] = dataclasses.replace(first, groups=first.groups + (group,))
-    return specs
 
 
 # ---------------------------------------------------------------------------------------------

@@ -33,6 +33,7 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from . import bench_stats
+from .bench_presets import run_config, short_task
 from .bench_stats import mean_std
 from .config import METHODS
 
@@ -482,7 +483,6 @@ def _fmt_duration(seconds: float) -> str:
 
 def _group_cells(preset: dict, group: str, specs):
     """Tasks and methods of a preset group (Table I or II) that the bench ran, in the preset's order."""
-    from .bench import short_task
     ran_tasks, ran_labels = {s.task for s in specs}, {s.label for s in specs}
     cells = preset.get(group) or {}
     tasks = [short_task(t) for t in cells.get('tasks', []) if short_task(t) in ran_tasks]
@@ -500,7 +500,6 @@ def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str 
     order = list(dict.fromkeys(s.task for s in specs))
     labels = list(dict.fromkeys(s.label for s in specs))
     groups = {g: [s for s in specs if g in s.groups] for g in ('sweep_pm', 'sweep_eps_eta')}
-    from .bench import run_config
 
     def setting(spec, name):  # a sweep point's parameter value, as its run used it
         return getattr(run_config(preset, spec, out), name)

@@ -98,7 +98,8 @@ def serve(count: int, seconds: float) -> int:
 
 def measure(count: int, seconds: float, seeds: int, out: Path) -> dict:
     """One bench --on-ros against ``count`` stand-ins; its evaluations per minute and size."""
-    from .bench import run_bench_on_ros, run_specs
+    from .bench import run_bench_on_ros
+    from .bench_presets import run_specs
     standins = NodeProcess([sys.executable, '-m', 'pgde_evolver.bench_ros_scaling', '--serve', str(count), str(seconds)],
                            log_path=out / f'standins{count}.log', name=f'standins{count}').start()
     try:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from pgde_evolver import bench, bench_report
+from pgde_evolver import bench, bench_presets, bench_report
 from pgde_evolver.bag import read_run
 from pgde_evolver.config import EvolutionConfig
 
@@ -154,8 +154,8 @@ def test_bag_with_other_parameters_is_reported_not_overwritten(tiny, capsys, tmp
     shutil.copytree(out / 'Walker-v0' / 'ga', work / 'Walker-v0' / 'ga')
     before = (work / 'Walker-v0' / 'ga' / 'seed0.mcap').read_bytes()
     lines = []
-    infos = bench.run_bench(bench.load_preset(str(other)),
-                            bench.run_specs(bench.load_preset(str(other)), methods=['ga'], seeds=[0]),
+    infos = bench.run_bench(bench_presets.load_preset(str(other)),
+                            bench_presets.run_specs(bench_presets.load_preset(str(other)), methods=['ga'], seeds=[0]),
                             work, workers=1, log=lines.append)
     assert infos == []
     assert any('budget: 8 in the bag, 10 now' in l for l in lines)
@@ -164,42 +164,42 @@ def test_bag_with_other_parameters_is_reported_not_overwritten(tiny, capsys, tmp
 
 
 def test_run_specs_dedupe_sweeps_and_filters():
-    preset = bench.load_preset('quick')
-    specs = bench.run_specs(preset)
+    preset = bench_presets.load_preset('quick')
+    specs = bench_presets.run_specs(preset)
     # 2 tasks x 5 methods + 3 ablations on one task (its pgde shared with the comparison), 3 seeds
     assert len(specs) == (2 * 5 + 3) * 3
     assert len({(s.task, s.label, s.seed) for s in specs}) == len(specs)
     assert [s.seed for s in specs] == sorted(s.seed for s in specs)  # seed-major
-    sweep = [s for s in bench.run_specs(preset, sweep_pm=[0.3, 0.5, 0.7]) if 'sweep_pm' in s.groups]
+    sweep = [s for s in bench_presets.run_specs(preset, sweep_pm=[0.3, 0.5, 0.7]) if 'sweep_pm' in s.groups]
     # p_m0 0.5 is pgde-fixed-ratio's own setting: that run (from Table II) is the sweep's 0.5 point
-    assert sorted({(s.label, bench.run_config(preset, s, Path('x')).p_m0) for s in sweep}) == [
+    assert sorted({(s.label, bench_presets.run_config(preset, s, Path('x')).p_m0) for s in sweep}) == [
         ('pgde-fixed-ratio', 0.5), ('pgde-pm0.3', 0.3), ('pgde-pm0.7', 0.7)]
-    grid = [s for s in bench.run_specs(preset, sweep_eps_eta=True) if 'sweep_eps_eta' in s.groups]
+    grid = [s for s in bench_presets.run_specs(preset, sweep_eps_eta=True) if 'sweep_eps_eta' in s.groups]
     assert len(grid) == 3 * 3 * 3
     assert {s.groups for s in grid if s.label == 'pgde'} == {('comparison', 'ablation', 'sweep_eps_eta')}
     # the (1e-3, 0.1) point is PGDE itself, run once for Table I, Table II and the grid
     assert {s.label for s in grid} >= {'pgde-eps0.0001-eta0.05', 'pgde-eps0.01-eta0.2'}
-    only = bench.run_specs(preset, methods=['ga'], tasks=['pgde/Walker-v0'], seeds=[7])
+    only = bench_presets.run_specs(preset, methods=['ga'], tasks=['pgde/Walker-v0'], seeds=[7])
     assert [(s.task, s.label, s.seed) for s in only] == [('Walker-v0', 'ga', 7)]
 
 
 @pytest.mark.parametrize('name, runs', [('quick', 39), ('standard', (3 * 5 + 2 * 3) * 5), ('ppo-small', 3 * 3),
                                         ('paper', (9 * 5 + 4 * 3) * 5)])
 def test_presets_give_valid_configs(name, runs, tmp_path):
-    preset = bench.load_preset(name)
-    specs = bench.run_specs(preset)
+    preset = bench_presets.load_preset(name)
+    specs = bench_presets.run_specs(preset)
     assert len(specs) == runs
     for spec in specs:
-        config = bench.run_config(preset, spec, tmp_path)
+        config = bench_presets.run_config(preset, spec, tmp_path)
         assert config.method == spec.method and config.task == 'pgde/' + spec.task
-    budgets = {s.task: bench.run_config(preset, s, tmp_path).budget for s in specs}
+    budgets = {s.task: bench_presets.run_config(preset, s, tmp_path).budget for s in specs}
     if name == 'paper':
         assert sorted(set(budgets.values())) == [100, 150, 200]
         assert len(budgets) == 9 and sorted(preset['seeds']) == [0, 1, 2, 3, 4]
     if name == 'standard':  # the paper's protocol on one task per difficulty, open-loop fitness
         assert budgets == {'Pusher-v0': 100, 'UpStepper-v0': 150, 'PlatformJumper-v0': 200}
         assert preset['seeds'] == [0, 1, 2, 3, 4] and preset['evaluator']['mode'] == 'open_loop'
-        config = bench.run_config(preset, specs[0], tmp_path)
+        config = bench_presets.run_config(preset, specs[0], tmp_path)
         assert (config.population_size, config.offspring_per_generation) == (10, 10)
         assert {s.label for s in specs} == {'random', 'ga', 'cppn-neat', 'cdmeo', 'pgde', 'pgde-no-conf',
                                             'pgde-fixed-ratio', 'pgde-binary'}
@@ -266,17 +266,17 @@ def test_ordering_check_and_sweep_plots(tmp_path):
 
 def test_sweep_label_names_only_changed_parameters():
     defaults = EvolutionConfig()
-    assert bench.sweep_label('pgde', {'epsilon': 1e-3, 'eta': 0.1}, defaults) == 'pgde'
-    assert bench.sweep_label('pgde', {'epsilon': 1e-3, 'eta': 0.2}, defaults) == 'pgde-eps0.001-eta0.2'
+    assert bench_presets.sweep_label('pgde', {'epsilon': 1e-3, 'eta': 0.1}, defaults) == 'pgde'
+    assert bench_presets.sweep_label('pgde', {'epsilon': 1e-3, 'eta': 0.2}, defaults) == 'pgde-eps0.001-eta0.2'
 
 
 def test_table_columns_come_from_the_preset_even_for_runs_shared_by_two_tables():
-    preset = bench.load_preset('quick')
-    specs = bench.run_specs(preset)
+    preset = bench_presets.load_preset('quick')
+    specs = bench_presets.run_specs(preset)
     # PGDE on Pusher is run once, under the comparison, yet it is Table II's last column too
     assert [s.groups for s in specs if s.task == 'Pusher-v0' and s.label == 'pgde'] == [('comparison', 'ablation')] * 3
     assert bench_report._group_cells(preset, 'ablation', specs) == (
         ['Pusher-v0'], ['pgde-no-conf', 'pgde-fixed-ratio', 'pgde-binary', 'pgde'])
-    only_ga = bench.run_specs(preset, methods=['ga'])
+    only_ga = bench_presets.run_specs(preset, methods=['ga'])
     assert bench_report._group_cells(preset, 'comparison', only_ga) == (['Walker-v0', 'Pusher-v0'], ['ga'])
     assert bench_report._group_cells(preset, 'ablation', only_ga) == ([], [])
