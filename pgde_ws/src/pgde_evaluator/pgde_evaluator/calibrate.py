@@ -1,6 +1,6 @@
 """Fit the simulator's free constants to EvoGym's reference, on the calibration part only.
 
-    python -m pgde_evaluator.calibrate [--trials 24] [--seed 0] [--every 2] [--workers N] [--out FILE]
+    python -m pgde_evaluator.calibrate [--trials 24] [--seed 0] [--every 1] [--workers N] [--out FILE]
 
 A seeded random search over :class:`pgde_evaluator.sim.Physics`'s constants (ranges in ``SPACE``).
 Trial 0 is the current defaults, so the search never reports worse than where it started.  Each
@@ -65,7 +65,8 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--trials', type=int, default=24)
     parser.add_argument('--seed', type=int, default=0)
-    parser.add_argument('--every', type=int, default=2, help='use every k-th calibration body (speed)')
+    parser.add_argument('--every', type=int, default=1,
+                        help='use every k-th calibration body (faster; 2 picked constants that were worse on all of it)')
     parser.add_argument('--tasks', nargs='*', default=fidelity.reference_tasks(), choices=fidelity.reference_tasks())
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1)
     parser.add_argument('--out', default='calibration.json')

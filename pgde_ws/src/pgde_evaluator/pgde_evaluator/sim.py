@@ -66,14 +66,14 @@ FLOOR_HALF_WIDTH = 1000.0   # EvoGym has a ground plane at y = 0 under every wor
 
 @dataclass(frozen=True)
 class Physics:
-    """The free constants of the model, fitted to EvoGym by ``python -m pgde_evaluator.calibrate`` on the
-    calibration part of its reference (docs/simulator.md: how, and what each did to the agreement)."""
+    """The free constants of the model, chosen on the calibration part of EvoGym's reference
+    (docs/simulator.md: how, what each did to the agreement, and what ``calibrate`` found)."""
     substeps: int = 4               # Chipmunk steps per env step (EvoGym: 30 RK4 steps of 1e-4 s)
     iterations: int = 8             # solver iterations: fewer let the sequential solver push symmetric bodies sideways
-    k_soft: float = 3.0e5           # soft edge stiffness; EvoGym's 5e7 x 0.006, the share that pulls to the goal
+    k_soft: float = 3.0e5           # soft edge stiffness: EvoGym's 5e7 x 0.006, the share that pulls to the goal
     relax_time: float = 0.009       # s: a spring's gap closes with this time; EvoGym's rest-length reset gives ~9 ms
-    friction: float = 0.4           # Coulomb friction of a point on terrain
-    point_radius: float = 0.035     # contact radius of a point mass
+    friction: float = 0.4           # Coulomb friction of a point on terrain (0.8 and 2 ranked worse)
+    point_radius: float = 0.035     # contact radius of a point mass: 2r < 0.1, no point slips between two
 
 
 PHYSICS = Physics()

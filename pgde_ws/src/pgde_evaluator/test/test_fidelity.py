@@ -1,0 +1,120 @@
+"""Agreement with EvoGym's measured behaviour (pgde_evaluator.fidelity, bench_fidelity, calibrate)."""
+
+import json
+import math
+
+import gymnasium
+import numpy as np
+import pytest
+
+import pgde_evaluator.tasks  # noqa: F401  (registers the envs)
+from pgde_evaluator import bench_fidelity, calibrate, fidelity, sim
+
+REF = fidelity.load_reference()
+
+# The CI-sized check: Walker-v0, the first 24 bodies x 5 moving gaits (a few seconds).  At the shipped
+# constants these pairs measure rho_dx 0.57, rho_best_gait 0.76, scale 0.97 (the simulator before the
+# calibration: rho_dx 0.41 on Walker's calibration part, scale 0.59); the floors sit a little below,
+# so that a change that breaks the physics fails.
+CI_TASK, CI_BODIES = 'Walker-v0', range(24)
+RHO_DX_FLOOR, RHO_BEST_GAIT_FLOOR = 0.5, 0.65
+SCALE_RANGE = (0.75, 1.3)
+
+
+def test_reference_is_shipped_whole():
+    assert set(REF['tasks']) == {'Walker-v0', 'UpStepper-v0', 'Pusher-v0', 'ObstacleTraverser-v0',
+                                 'BridgeWalker-v0', 'DownStepper-v0'}
+    assert len(REF['bodies']) == 65 and REF['tasks']['DownStepper-v0']['n_bodies'] == 41
+    for task in REF['tasks'].values():
+        assert len(task['results']) == task['n_bodies']
+        assert all(len(gaits) == len(REF['gaits']) for gaits in task['results'])
+
+
+def test_spearman_and_ranks_against_hand_values():
+    assert fidelity.spearman([1, 2, 3, 4], [1, 2, 4, 3]) == pytest.approx(0.8)      # 1 - 6*2/(4*15)
+    assert fidelity.spearman([1, 2, 3], [3, 2, 1]) == pytest.approx(-1.0)
+    np.testing.assert_allclose(fidelity.ranks([5.0, 1.0, 5.0, 2.0]), [2.5, 0.0, 2.5, 1.0])
+    assert math.isnan(fidelity.spearman([1, 1, 1], [1, 2, 3]))
+
+
+def test_gait_actions_follow_the_reference_formula():
+    body = np.array(REF['bodies'][0])                  # speed_bot: actuators row-major
+    gait = next(g for g in REF['gaits'] if g['name'] == 'colwave12')
+    actions = fidelity.gait_actions(body, gait, 20)
+    rows, cols = np.nonzero(np.isin(body, (3, 4)))
+    i, t = 4, 7
+    assert actions.shape == (20, len(rows))
+    assert actions[t, i] == pytest.approx(1.1 + 0.5 * math.sin(2 * math.pi * t / 12 + 2 * math.pi * cols[i] / 5))
+    rest = next(g for g in REF['gaits'] if g['period'] is None)
+    assert (fidelity.gait_actions(body, rest, 3) == 1.0).all()
+
+
+def test_validation_part_is_every_body_3_mod_4():
+    parts = fidelity.split(65)
+    assert parts['validation'].tolist() == list(range(3, 65, 4))
+    assert not set(parts['validation']) & set(parts['calibration'])
+    assert len(parts['calibration']) + len(parts['validation']) == 65
+
+
+@pytest.mark.parametrize('task', sorted(REF['tasks']))
+def test_start_positions_are_evogyms(task):
+    # same placement and the same points: EvoGym gives two voxels that touch only at a corner a point
+    # each there, so the centre of mass at step 0 agrees for every reference body
+    for i in range(REF['tasks'][task]['n_bodies']):
+        env = gymnasium.make(f'pgde/{task}', body=np.array(REF['bodies'][i])).unwrapped
+        env.reset(seed=0)
+        np.testing.assert_allclose(env.com() * 10, REF['tasks'][task]['results'][i][0]['com'][0], atol=1e-3)
+
+
+def test_voxels_touching_only_at_a_corner_get_a_point_each():
+    assert len(sim.build_mesh(np.array([[3, 0], [3, 3]]), (0.0, 0.0)).points) == 8     # an L shares corners
+    # (0,1) and (1,0) meet only at corner (1,1), which the other voxels do not touch: 15 corners, 16 points
+    mesh = sim.build_mesh(np.array([[0, 3, 3], [3, 0, 3], [3, 3, 3]]), (0.0, 0.0))
+    assert len(mesh.points) == 16
+    same = np.argwhere((np.abs(mesh.points[:, None] - mesh.points[None]).sum(-1) < 1e-12)
+                       & ~np.eye(len(mesh.points), dtype=bool))
+    assert len(same) == 2                               # one pair of points at the same place ...
+    i, j = same[0]
+    assert not any({i, j} == set(s) for s in mesh.springs.tolist())   # ... not joined by a spring
+
+
+def test_ci_sized_fidelity_check():
+    ours, evo = fidelity.replay_pairs([CI_TASK], lambda n: CI_BODIES)
+    figures = fidelity.score(ours, evo)
+    assert figures['rho_dx'] >= RHO_DX_FLOOR, figures
+    assert figures['rho_best_gait'] >= RHO_BEST_GAIT_FLOOR, figures
+    assert SCALE_RANGE[0] <= figures['scale'] <= SCALE_RANGE[1], figures
+    assert figures['end_agreement'] >= 0.95, figures
+
+
+def test_symmetric_bodies_under_symmetric_gaits_stay_nearly_put():
+    # solid_h_act, solid_v_act and checker_h_v under rowwave25 and sync25 (left-right symmetric):
+    # EvoGym moves them 1.4 voxels on average, ours 1.9; with 4 solver iterations Chipmunk's sequential
+    # solver pushed them 6.3 voxels sideways (docs/simulator.md, "iterations")
+    gaits = [g for g in REF['gaits'] if g['name'] in ('rowwave25', 'sync25')]
+    dx = [fidelity.replay('Walker-v0', REF['bodies'][REF['body_names'].index(name)], g)[0].dx
+          for name in ('solid_h_act', 'solid_v_act', 'checker_h_v') for g in gaits]
+    assert np.mean(np.abs(dx)) < 3.0, dx
+
+
+def test_score_orders_better_figures_higher():
+    good = {'rho_dx': 0.9, 'rho_best_gait': 0.9, 'scale': 1.0, 'end_agreement': 1.0}
+    worse = {**good, 'scale': 0.5}
+    assert calibrate.score({'t': good}) > calibrate.score({'t': worse}) > calibrate.score({'t': {**worse, 'rho_dx': 0.2}})
+
+
+def test_bench_fidelity_prints_json_with_split_names(capsys, monkeypatch):
+    # one task's calibration/validation figures, replayed on 8 bodies to keep the test short
+    monkeypatch.setattr(fidelity, 'replay_pairs', _first_bodies(8, fidelity.replay_pairs))
+    bench_fidelity.main(['--tasks', 'Walker-v0', '--split', '--json', '--workers', '1'])
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    row = result['Walker-v0']
+    for name in bench_fidelity.FIGURES:
+        assert f'{name}_calibration' in row and f'{name}_validation' in row
+    assert result['steps_per_s'] > 0 and set(result['static']) == set(REF['body_names'][:5])
+
+
+def _first_bodies(n, replay_pairs):
+    def limited(tasks, select=range, physics=None, pool=None):
+        return replay_pairs(tasks, lambda k: list(select(k))[:n], physics, pool)
+    return limited
