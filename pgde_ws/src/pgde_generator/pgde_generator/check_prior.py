@@ -21,9 +21,10 @@ import torch
 from pgde_core import NUM_TYPES, VOXEL_NAMES, body_hash, is_valid, repair
 
 from .diffusion import decode, sample
+from .generator import GuidanceConfig
 from .guidance import ConfidenceGuide
 from .model import PreferenceRegressor
-from .prior import load_prior
+from .prior import feasible_bodies, load_prior
 
 TIMING_BATCH = 64
 SAMPLE_BATCH = 250
@@ -44,9 +45,6 @@ def _best_time(fn, reps: int) -> float:
 
 
 def prior_figures(prior, seed: int = 0, n: int = 1000, reps: int = 3) -> dict:
-    from .generator import GuidanceConfig
-    from .pretrain import feasible_bodies
-
     gen = torch.Generator().manual_seed(seed)
     grids = np.concatenate([decode(sample(prior.eps_model, prior.schedule, min(SAMPLE_BATCH, n - i), prior.arch.shape,
                                           gen)) for i in range(0, n, SAMPLE_BATCH)])

@@ -20,19 +20,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pgde_core import DEFAULT_SHAPE, sample_random_body
-
+from .check_prior import prior_figures
 from .diffusion import encode, prior_loss
-from .prior import RECIPE_NAME, WEIGHTS_NAME, PriorArch, build_prior, save_prior, shipped_weights_dir
+from .prior import (RECIPE_NAME, WEIGHTS_NAME, PriorArch, build_prior, feasible_bodies, save_prior,
+                    shipped_weights_dir)
 
 WARMUP_STEPS = 200
 EMA_DECAY = 0.999
 WEIGHT_DECAY = 1e-4
-
-
-def feasible_bodies(n: int, seed: int, shape: tuple = DEFAULT_SHAPE) -> list:
-    rng = np.random.default_rng(seed)
-    return [sample_random_body(rng, shape) for _ in range(n)]
 
 
 def pretrain(arch: PriorArch, data: int, steps: int, batch: int, lr: float, seed: int, log_every: int = 500):
@@ -85,7 +80,6 @@ def main(argv=None) -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     save_prior(prior, args.out / WEIGHTS_NAME)
 
-    from .check_prior import prior_figures
     torch.set_num_threads(1)
     figures = prior_figures(prior, seed=args.seed)
     recipe = {

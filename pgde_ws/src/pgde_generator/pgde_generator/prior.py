@@ -1,4 +1,4 @@
-"""The pretrained DDPM prior: where its weights live, how they are saved and loaded.
+"""The pretrained DDPM prior: what it is trained on, where its weights live, how they are saved and loaded.
 
 The weights file holds only tensors and plain values (state dict + architecture),
 saved with torch.save and loaded with ``torch.load(..., weights_only=True)``, so
@@ -13,7 +13,10 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Optional, Union
 
+import numpy as np
 import torch
+
+from pgde_core import DEFAULT_SHAPE, sample_random_body
 
 from .diffusion import CosineSchedule
 from .model import NoisePredictor
@@ -44,6 +47,12 @@ class Prior:
     schedule: CosineSchedule
     arch: PriorArch
     path: Optional[Path] = None
+
+
+def feasible_bodies(n: int, seed: int, shape: tuple = DEFAULT_SHAPE) -> list:
+    """The prior's training distribution: ``n`` valid bodies from EvoGym's sampler, seeded."""
+    rng = np.random.default_rng(seed)
+    return [sample_random_body(rng, shape) for _ in range(n)]
 
 
 def shipped_weights_dir() -> Path:
