@@ -76,7 +76,9 @@ def test_tiny_bench_writes_tables_plots_json_then_resumes_nothing(tiny, capsys):
     tables = (out / 'report' / 'tables.md').read_text()
     assert '## Table I' in tables and '| Task | GA | CPPN-NEAT | PGDE |' in tables
     row = next(l for l in tables.splitlines() if l.startswith('| Walker-v0 |'))
-    assert row.count('**') == 2  # exactly one best cell in bold
+    means = {m: np.mean(v) for m, v in summary['Walker-v0'].items()}
+    best = [m for m in means if means[m] == max(means.values())]
+    assert row.count('**') == 2 * len(best)  # the best mean in bold (every method that ties for it)
     mean = np.mean(summary['Walker-v0']['ga'])
     assert f'{mean:.2f}(' in row
     diag = next(l for l in tables.splitlines() if l.startswith('| Walker-v0 | PGDE |') and 'confidence' not in l
