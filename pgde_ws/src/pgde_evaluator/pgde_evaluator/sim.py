@@ -1,34 +1,34 @@
 """Voxel soft-body simulator with EvoGym's semantics, on pymunk (Chipmunk2D).
 
-Model (EvoGym's, see shared/TASKS.md "EvoGym's physics"):
+Model (what EvoGym computes, shared/calibration/README.md; measured against EvoGym itself by
+``python -m pgde_evaluator.bench_fidelity``, docs/simulator.md):
 
-* a point mass at every voxel corner, shared by neighbouring voxels;
-* a damped spring on each voxel's 4 edges and 2 diagonals (an edge shared by two
-  voxels is one spring: stiffness the mean of the two voxels', travel limit the
-  tighter of the two);
-* rigid voxels are stiffer than soft ones and their edges are held within +-3 % of
-  their initial length (+-25 % for the others);
-* a horizontal actuator drives its top and bottom edges, a vertical one its left
-  and right edges: rest length = initial length x action (mean over the actuators
-  sharing that edge), action in [0.6, 1.6].
+* a point mass at every voxel corner, shared by voxels that meet there through an edge (two
+  voxels that touch only at that corner each have a point there, as in EvoGym);
+* a damped spring on each voxel's 4 edges and 2 diagonals (an edge shared by two voxels is one
+  spring: stiffness the mean of the two voxels', travel limit the tighter of the two), with
+  EvoGym's effective stiffness and a damping that closes any spring's gap in the same time
+  (:func:`spring_damping`), as EvoGym's per-substep rest-length reset does;
+* rigid voxels are stiffer than soft ones and their edges are held within +-3 % of their initial
+  length, actuated edges within +-25 % (``SlideJoint``s);
+* a horizontal actuator drives its top and bottom edges, a vertical one its left and right edges:
+  rest length = initial length x action (mean over the actuators sharing that edge), action in
+  [0.6, 1.6];
+* a ground plane at y = 0 under every world, the robot colliding with itself.
 
-Route: every point mass is a pymunk ``Body`` (infinite moment: points do not spin)
-carrying a ``Circle`` for contacts; edges are ``DampedSpring`` (Hookean force plus
-Chipmunk's exponential, unconditionally stable damping) and ``SlideJoint`` (the
-EvoGym travel limit, a hard constraint).  Chipmunk's C solver does the per-substep
-work, Python only sets the actuated rest lengths once per env step and reads all
-positions/velocities with one ``pymunk.batch`` call, so an env step costs a few
-tens of microseconds.
+Route: every point mass is a pymunk ``Body`` (infinite moment: points do not spin) carrying a
+``Circle`` for contacts; Chipmunk's C solver does the per-substep work, Python only sets the
+actuated rest lengths once per env step and reads all positions/velocities with one
+``pymunk.batch`` call.
 
-Contacts: a point's circle has radius ``POINT_RADIUS``; fixed terrain (and the
-robot-facing shape of a rigid object) is inset by that radius, so a point touches
-terrain exactly at the true voxel surface.  Two simulated bodies touch at a
-distance of 2 x ``POINT_RADIUS``.  Points of one body do not collide with each
-other (one Chipmunk group per body; EvoGym does have self-collision).
+Contacts: a point's circle has radius ``Physics.point_radius``; fixed terrain (and the
+robot-facing shape of a rigid object) is inset by that radius, and a soft object meets the robot
+at segments along its outer edges inset by it, so a point touches everything at the true voxel
+surface, as EvoGym's point-in-voxel test does.
 
-Units are EvoGym's: one voxel is 0.1 long, point mass 1.0, gravity 110, one env
-step is 0.003 s of simulated time, so rewards, thresholds and velocities come out
-on EvoGym's scale.  This module imports no gymnasium and no ROS.
+Units are EvoGym's: one voxel is 0.1 long, point mass 1.0, gravity 110, one env step is 0.003 s
+of simulated time, so rewards, thresholds and velocities come out on EvoGym's scale.  This
+module imports no gymnasium and no ROS.
 """
 
 from __future__ import annotations
@@ -95,7 +95,8 @@ class Mesh:
     """The point masses and springs of a voxel grid (row 0 on top), before it enters a Space.
 
     ``points`` (P, 2) are world positions, ordered row-major from the top-left corner.
-    ``springs`` (S, 2) point indices; ``rest`` initial lengths; ``stiffness``; ``limit`` travel limits.
+    ``springs`` (S, 2) point indices; ``rest`` initial lengths; ``stiffness`` relative to a soft edge
+    (times ``Physics.k_soft``); ``limit`` travel limits.
     ``act_springs`` indices of actuated springs and ``act_matrix`` (len(act_springs), n_actuators)
     averaging weights, so that rest lengths = rest[act_springs] * act_matrix @ action.
     ``voxels`` (V, 4) point indices of each voxel (top-left, top-right, bottom-right, bottom-left) and
