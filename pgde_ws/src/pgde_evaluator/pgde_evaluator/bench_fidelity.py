@@ -20,12 +20,12 @@ import multiprocessing
 import os
 import time
 
-from . import fidelity
+from . import fidelity, sim
 
 FIGURES = ('rho_dx', 'rho_best_gait', 'rho_return', 'scale', 'scale_median', 'traj_error', 'end_agreement')
 
 
-def measure(tasks, parts: bool, physics=None, pool=None) -> dict:
+def measure(tasks, parts: bool, physics: sim.Physics = sim.PHYSICS, pool=None) -> dict:
     """{task and 'overall': {figure[_part]: value}} of ``tasks``; ``parts``: split calibration/validation."""
     ours, evo = fidelity.replay_pairs(tasks, physics=physics, pool=pool)
     groups = {'': None}

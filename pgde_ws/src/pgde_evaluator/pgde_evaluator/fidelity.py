@@ -23,12 +23,15 @@ ever fitted on it.  This module imports no ROS.
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
+from . import sim
+from .tasks import ENV_CLASSES
 from .terrain import terrain_dir
 
 REFERENCE_FILE = 'evogym_reference.json'
@@ -96,17 +99,19 @@ class Episode:
         return float(self.com_end[0] - self.com[0, 0])
 
 
-def replay(task: str, body, gait: dict, physics=None, points_at=()) -> tuple:
+def _env(task: str, body, physics: sim.Physics):
+    """Our ``task`` env for ``body``, reset with seed 0 as the reference's episodes were."""
+    env = ENV_CLASSES[task](np.asarray(body), physics=physics)
+    env.reset(seed=0)
+    return env
+
+
+def replay(task: str, body, gait: dict, physics: sim.Physics = sim.PHYSICS, points_at=()) -> tuple:
     """Run one body x gait in our ``task`` for up to 500 steps from ``reset(seed=0)``.
 
     Returns (Episode, {step: (P, 2) robot points in voxels} for the steps in ``points_at``).
     """
-    import gymnasium
-
-    from . import tasks  # noqa: F401  (registers pgde/<task>)
-    kwargs = {} if physics is None else {'physics': physics}
-    env = gymnasium.make(f'pgde/{task}', body=np.asarray(body), **kwargs).unwrapped
-    env.reset(seed=0)
+    env = _env(task, body, physics)
     actions = gait_actions(env.body, gait, EPISODE_STEPS).astype(np.float32)
     com, ret, points = [env.com() * 10], 0.0, {}
     if 0 in points_at:
@@ -133,7 +138,7 @@ def _replay_body(args) -> list:
     return [replay(task, body, g, physics)[0] for g in load_reference()['gaits']]
 
 
-def replay_task(task: str, bodies=None, physics=None, pool=None) -> dict:
+def replay_task(task: str, bodies=None, physics: sim.Physics = sim.PHYSICS, pool=None) -> dict:
     """{body index: [Episode per reference gait]} for ``bodies`` (default: all the task has)."""
     ref = load_reference()
     if bodies is None:
@@ -148,7 +153,7 @@ def reference_episodes(task: str, bodies) -> dict:
     return {i: [Episode.from_reference(e) for e in res[i]] for i in bodies}
 
 
-def replay_pairs(tasks, select=range, physics=None, pool=None) -> tuple:
+def replay_pairs(tasks, select=range, physics: sim.Physics = sim.PHYSICS, pool=None) -> tuple:
     """(ours, EvoGym's) episodes keyed by (task, body index), for the bodies ``select(n_bodies)`` picks
     on each task (default: all)."""
     ours, evo = {}, {}
@@ -210,7 +215,7 @@ def score(ours: dict, evo: dict) -> dict:
     }
 
 
-def static_agreement(physics=None) -> dict:
+def static_agreement(physics: sim.Physics = sim.PHYSICS) -> dict:
     """The five hand bodies under ``rest`` on Walker-v0: sag of the centre of mass after 500 steps
     (voxels, ours and EvoGym's) and the RMS error of the point displacements at steps 10, 50 and 500."""
     ref = load_reference()
@@ -236,18 +241,11 @@ def _match_points(ours0: np.ndarray, evo0: np.ndarray) -> np.ndarray:
     return d.argmin(1)
 
 
-def steps_per_second(physics=None, task='Walker-v0', steps=2000) -> float:
+def steps_per_second(physics: sim.Physics = sim.PHYSICS, task='Walker-v0', steps=2000) -> float:
     """Our env steps/s for speed_bot under a col wave (CPU time of this process)."""
-    import time
-
-    import gymnasium
-
-    from . import tasks  # noqa: F401
     ref = load_reference()
     body = np.asarray(ref['bodies'][ref['body_names'].index('speed_bot')])
-    kwargs = {} if physics is None else {'physics': physics}
-    env = gymnasium.make(f'pgde/{task}', body=body, **kwargs).unwrapped
-    env.reset(seed=0)
+    env = _env(task, body, physics)
     actions = gait_actions(body, ref['gaits'][1], steps).astype(np.float32)
     t0 = time.process_time()
     for a in actions:

@@ -54,9 +54,9 @@ ENV_DT = 0.003              # EvoGym: one env step = 0.003 s (30 x 1e-4 s there)
 EDGE_STIFFNESS = {RIGID: 1.7, SOFT: 1.0, H_ACT: 1.2, V_ACT: 1.2}
 DIAGONAL_RATIO = {RIGID: 0.5, SOFT: 0.25, H_ACT: 0.5, V_ACT: 0.5}
 TRAVEL_LIMIT = {RIGID: 0.03, SOFT: 0.25, H_ACT: 0.25, V_ACT: 0.25}   # EvoGym: +-3 % rigid, +-25 % others
-# Travel limits up to this one are hard (a SlideJoint: rigid voxels); wider ones (soft, actuator) are
-# held by the spring alone and actuated targets are clipped to them -- a SlideJoint per edge would
-# cost ~40 % more solver time for limits the springs rarely reach.
+# Travel limits up to this one are hard (a SlideJoint: rigid voxels); so are the robot's actuated edges,
+# whose targets go past their limit; passive soft edges are held by the spring alone -- a SlideJoint on
+# every edge left Walker's rho of displacement at 0.706 and cost ~6 % more time (docs/simulator.md).
 HARD_LIMIT_MAX = 0.05
 ACTION_LOW, ACTION_HIGH = 0.6, 1.6   # EvoGym's actuation range (target length ratio)
 CONTACT_CORRECTION = 0.2    # fraction of a penetration / joint error removed per substep
@@ -241,7 +241,6 @@ class World:
         self._act_springs = [self.robot.springs[i]._constraint for i in mesh.act_springs]
         self._act_rest = mesh.rest[mesh.act_springs]
         self._act_matrix = mesh.act_matrix
-        # EvoGym holds an actuated edge within its travel limit: the target length is clipped to it
 
         self._buf = pymunk.batch.Buffer()
         self._fields = pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY
@@ -315,7 +314,7 @@ class World:
             soft.springs.append(spring)
         if not robot:
             self._add_surface(mesh, bodies, pinned)
-        if robot:
+        else:
             joined = {tuple(sorted(ij)) for ij in mesh.springs.tolist()}
             near = np.argwhere(_pair_distances(mesh.points) < 2 * physics.point_radius)
             for i, j in near[near[:, 0] < near[:, 1]].tolist():

@@ -115,6 +115,6 @@ def test_bench_fidelity_prints_json_with_split_names(capsys, monkeypatch):
 
 
 def _first_bodies(n, replay_pairs):
-    def limited(tasks, select=range, physics=None, pool=None):
+    def limited(tasks, select=range, physics=sim.PHYSICS, pool=None):
         return replay_pairs(tasks, lambda k: list(select(k))[:n], physics, pool)
     return limited
