@@ -1,13 +1,16 @@
 """Fidelity benchmark: every body x gait of EvoGym's reference replayed in our simulator.
 
     python -m pgde_evaluator.bench_fidelity [--json] [--split] [--tasks Walker-v0 ...] [--workers N]
+                                            [--extra FILE ...]
 
 Prints, per task and over all tasks pooled, the agreement with EvoGym 2.0 (pgde_evaluator.fidelity:
 rank correlations of displacement, of each body's best gait and of the return; the displacement
 scale; the trajectory error; episode ends that agree), then the static agreement of the five hand
 bodies standing still, then our env steps/s (speed_bot, Walker-v0) in the same run.  With --split
 every figure is given on the calibration part and on the validation part (bodies whose index is
-3 mod 4), which nothing is fitted on: the validation figures are the ones that count.  With --json
+3 mod 4), which nothing is fitted on: the validation figures are the ones that count.  --extra adds
+the same figures on files of new bodies measured in EvoGym (tools/evogym_measure.py), as rows
+"<task> extra"; in the JSON under "<task>/extra".  With --json
 the last line is one object {task: {"rho_dx": .., ...}, "overall": {..}, "static": {..},
 "steps_per_s": ..}; with --split the figure names carry "_calibration" / "_validation".
 """
@@ -59,6 +62,8 @@ def main(argv=None) -> None:
     parser.add_argument('--split', action='store_true', help='figures on the calibration and validation parts')
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1, help='replay processes')
     parser.add_argument('--json', action='store_true', help='end with one JSON line of the figures')
+    parser.add_argument('--extra', nargs='*', default=[], metavar='FILE',
+                        help="EvoGym measurements of other bodies (tools/evogym_measure.py episodes)")
     args = parser.parse_args(argv)
     if args.workers < 1:
         parser.error('--workers must be >= 1')
@@ -66,7 +71,17 @@ def main(argv=None) -> None:
     t0 = time.perf_counter()
     with multiprocessing.get_context('fork').Pool(args.workers) as pool:
         result = measure(args.tasks, args.split, pool=pool)
+        extra = {}
+        for path in args.extra:
+            task, ours, evo = fidelity.replay_measured(path, pool=pool)
+            extra[f'{task}/extra'] = fidelity.score(ours, evo)
     print_table(result, args.split)
+    if extra:
+        print(f'\nbodies measured in EvoGym beyond the reference ({" ".join(args.extra)}):')
+        print(f'{"task":22s} {"bodies":>12s}' + ''.join(f'{f:>14s}' for f in FIGURES))
+        for name, row in extra.items():
+            print(f'{name:22s} {row["n_bodies"]:12d}' + ''.join(f'{row[f]:14.3f}' for f in FIGURES))
+    result.update(extra)
     static = fidelity.static_agreement()
     print(f'\nstatic (Walker-v0, rest): {"body":26s}{"sag ours":>10s}{"sag evogym":>12s}'
           + ''.join(f'{"rms@" + str(s):>10s}' for s in fidelity.STATIC_STEPS) + '   (voxels)')

@@ -1,7 +1,7 @@
 """Simulator benchmark: env steps/s per task, single process, random actions.
 
     python -m pgde_evaluator.bench_sim [--json] [--tasks Walker-v0 ...] [--runs 3] [--steps 2000]
-    python -m pgde_evaluator.bench_sim --stability 1000     # non-finite states over N random bodies
+    python -m pgde_evaluator.bench_sim --stability 1000     # unstable episodes over N random bodies
 
 Each figure is the median of ``--runs`` runs of ``--steps`` env steps through ``gymnasium.make`` (the
 wrappers PPO sees; resets at episode ends included), actions drawn beforehand so that only the env is
@@ -48,28 +48,39 @@ def steps_per_second(task: str, body: np.ndarray, steps: int, seed: int = 0) -> 
     return steps / (time.process_time() - t0)
 
 
+TORN_STRAIN = 0.9   # an edge below 10 % or above 190 % of its length: the mesh has come apart
+
+
 def stability(n_bodies: int, tasks, seed: int = 0) -> dict:
-    """Non-finite episodes per task over ``n_bodies`` random valid bodies x 1 episode of random actions."""
+    """Unstable episodes per task over ``n_bodies`` random valid bodies x 1 episode of random actions:
+    a non-finite observation, or a robot edge strained past ``TORN_STRAIN`` (a blow-up that stays
+    finite).  Also the largest strain seen in any episode."""
     rng = np.random.default_rng(seed)
     bodies = [sample_random_body(rng) for _ in range(n_bodies)]
     out = {}
     for task in tasks:
-        bad = 0
+        bad, worst = 0, 0.0
         for i, body in enumerate(bodies):
             env = gymnasium.make(f'pgde/{task}', body=body)
             env.reset(seed=i)
             env.action_space.seed(i)
+            world = env.unwrapped.sim
             try:
                 while True:
                     obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
                     if not np.isfinite(obs).all():
                         raise FloatingPointError('non-finite observation')
+                    strain = world.max_strain()
+                    worst = max(worst, strain)
+                    if strain > TORN_STRAIN:
+                        raise FloatingPointError(f'an edge strained {strain:.2f}')
                     if terminated or truncated:
                         break
             except FloatingPointError:
                 bad += 1
-        out[task] = bad
-        print(f'{task:24s} non-finite episodes: {bad} / {n_bodies}', flush=True)
+        out[task] = {'unstable': bad, 'max_strain': round(worst, 3)}
+        print(f'{task:24s} unstable episodes (non-finite or torn): {bad} / {n_bodies}; '
+              f'largest edge strain {worst:.3f}', flush=True)
     return out
 
 
@@ -80,7 +91,7 @@ def main(argv=None) -> None:
     parser.add_argument('--runs', type=int, default=3)
     parser.add_argument('--steps', type=int, default=2000)
     parser.add_argument('--stability', type=int, metavar='N', default=0,
-                        help='instead: count non-finite episodes over N random bodies on every task')
+                        help='instead: count unstable episodes over N random bodies on every task')
     args = parser.parse_args(argv)
 
     if args.stability:

@@ -28,7 +28,8 @@ from . import fidelity, sim
 SPACE = {
     'k_soft': (1.5e5, 6.0e5, True),
     'relax_time': (0.003, 0.03, True),
-    'friction': (0.15, 1.0, True),
+    'friction': (0.01, 0.3, True),
+    'friction_per_speed': (0.03, 0.3, True),
     'point_radius': (0.025, 0.045, False),
 }
 SUBSTEP_CHOICES = (3, 4)
@@ -97,7 +98,7 @@ def main(argv=None) -> None:
                 json.dump({'seed': args.seed, 'every': args.every, 'tasks': args.tasks, 'best': best,
                            'trials': trials}, f, indent=1)
     print(f'best score {best["score"]:+.3f} (trial {best["trial"]}): '
-          + json.dumps({k: best['physics'][k] for k in ('k_soft', 'relax_time', 'friction', 'point_radius', 'substeps')})
+          + json.dumps({k: best['physics'][k] for k in ('substeps', *SPACE)})
           + f'; written to {args.out}')
 
 

@@ -164,6 +164,19 @@ def replay_pairs(tasks, select=range, physics: sim.Physics = sim.PHYSICS, pool=N
     return ours, evo
 
 
+def replay_measured(path, physics: sim.Physics = sim.PHYSICS, pool=None) -> tuple:
+    """(task, ours, EvoGym's) episodes of a file written by tools/evogym_measure.py (new sampled bodies
+    x the reference's gaits, measured in EvoGym with the reference's protocol), keyed by body index."""
+    data = json.loads(Path(path).read_text())
+    if data.get('gaits') != gait_names():
+        raise ValueError(f'{path}: its gaits {data.get("gaits")} are not the reference\'s {gait_names()}')
+    task = data['task']
+    jobs = [(task, body, physics) for body in data['bodies']]
+    ours = dict(enumerate((pool.map if pool is not None else map)(_replay_body, jobs)))
+    evo = {i: [Episode.from_reference(e) for e in gaits] for i, gaits in enumerate(data['results'])}
+    return task, ours, evo
+
+
 # ---- figures -----------------------------------------------------------------------------------------
 def ranks(x: np.ndarray) -> np.ndarray:
     """Ranks 0..n-1, ties sharing their mean rank (as Spearman's rho needs)."""

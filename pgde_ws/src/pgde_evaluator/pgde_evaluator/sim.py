@@ -9,22 +9,25 @@ Model (what EvoGym computes, shared/calibration/README.md; measured against EvoG
   spring: stiffness the mean of the two voxels', travel limit the tighter of the two), with
   EvoGym's effective stiffness and a damping that closes any spring's gap in the same time
   (:func:`spring_damping`), as EvoGym's per-substep rest-length reset does;
-* rigid voxels are stiffer than soft ones and their edges are held within +-3 % of their initial
-  length, actuated edges within +-25 % (``SlideJoint``s);
+* rigid voxels are stiffer than soft ones; after every substep each edge past +-25 % of its initial
+  length has its ends moved back by 80 % of the excess, and each edge of a rigid voxel all the way
+  back within +-3 %, positions only (:class:`EdgeLimits`, as EvoGym does: not momentum-conserving,
+  and it is what turns EvoGym's bodies);
 * a horizontal actuator drives its top and bottom edges, a vertical one its left and right edges:
   rest length = initial length x action (mean over the actuators sharing that edge), action in
   [0.6, 1.6];
 * a ground plane at y = 0 under every world, the robot colliding with itself.
 
 Route: every point mass is a pymunk ``Body`` (infinite moment: points do not spin) carrying a
-``Circle`` for contacts; Chipmunk's C solver does the per-substep work, Python only sets the
-actuated rest lengths once per env step and reads all positions/velocities with one
-``pymunk.batch`` call.
+``Circle`` for contacts; Chipmunk's C solver does the springs and contacts of each substep, numpy
+the travel limits after it (positions read and written with one batch call each); once per env step
+Python sets the actuated rest lengths and every point's friction, and reads all positions/velocities.
 
 Contacts: a point's circle has radius ``Physics.point_radius``; fixed terrain (and the
 robot-facing shape of a rigid object) is inset by that radius, and a soft object meets the robot
 at segments along its outer edges inset by it, so a point touches everything at the true voxel
-surface, as EvoGym's point-in-voxel test does.
+surface, as EvoGym's point-in-voxel test does.  Friction on voxels is EvoGym's drag, viscous and
+proportional to the load (:meth:`World._set_friction`); on the ground plane it is Coulomb friction 2.
 
 Units are EvoGym's: one voxel is 0.1 long, point mass 1.0, gravity 110, one env step is 0.003 s
 of simulated time, so rewards, thresholds and velocities come out on EvoGym's scale.  This
@@ -54,25 +57,31 @@ ENV_DT = 0.003              # EvoGym: one env step = 0.003 s (30 x 1e-4 s there)
 EDGE_STIFFNESS = {RIGID: 1.7, SOFT: 1.0, H_ACT: 1.2, V_ACT: 1.2}
 DIAGONAL_RATIO = {RIGID: 0.5, SOFT: 0.25, H_ACT: 0.5, V_ACT: 0.5}
 TRAVEL_LIMIT = {RIGID: 0.03, SOFT: 0.25, H_ACT: 0.25, V_ACT: 0.25}   # EvoGym: +-3 % rigid, +-25 % others
-# Travel limits up to this one are hard (a SlideJoint: rigid voxels); so are the robot's actuated edges,
-# whose targets go past their limit; passive soft edges are held by the spring alone -- a SlideJoint on
-# every edge left Walker's rho of displacement at 0.706 and cost ~6 % more time (docs/simulator.md).
-HARD_LIMIT_MAX = 0.05
+SOFT_LIMIT = TRAVEL_LIMIT[SOFT]
+# EvoGym moves the ends of an edge past +-25 % back by this share of the excess after every substep, and
+# then the edges of rigid voxels all the way back within +-3 %: positions only, velocities untouched.
+# That is not momentum-conserving, and it is how EvoGym's bodies turn (a free body with a rigid voxel on
+# an actuator spins up; docs/simulator.md), so it is done the same way here, not with Chipmunk joints.
+LIMIT_CORRECTION = 0.8
 ACTION_LOW, ACTION_HIGH = 0.6, 1.6   # EvoGym's actuation range (target length ratio)
-CONTACT_CORRECTION = 0.2    # fraction of a penetration / joint error removed per substep
+CONTACT_CORRECTION = 0.2    # fraction of a penetration removed per substep
 COLLISION_SLOP = 0.002      # allowed overlap (0.02 voxel) before position correction kicks in
 FLOOR_HALF_WIDTH = 1000.0   # EvoGym has a ground plane at y = 0 under every world, beyond its terrain
+# ... with a contact of its own (not its voxels' drag): a stiff penalty force N and a friction of
+# 2 N tanh(0.2 N v), i.e. Coulomb friction 2 at any real sliding speed.
+FLOOR_FRICTION = 2.0
 
 
 @dataclass(frozen=True)
 class Physics:
     """The free constants of the model, chosen on the calibration part of EvoGym's reference
     (docs/simulator.md: how, what each did to the agreement, and what ``calibrate`` found)."""
-    substeps: int = 4               # Chipmunk steps per env step (EvoGym: 30 RK4 steps of 1e-4 s)
+    substeps: int = 3               # Chipmunk steps per env step (EvoGym: 30 RK4 steps of 1e-4 s); 4 ranks ~0.015 better at 0.8x the speed
     iterations: int = 8             # solver iterations: fewer let the sequential solver push symmetric bodies sideways
     k_soft: float = 3.0e5           # soft edge stiffness: EvoGym's 5e7 x 0.006, the share that pulls to the goal
     relax_time: float = 0.009       # s: a spring's gap closes with this time; EvoGym's rest-length reset gives ~9 ms
-    friction: float = 0.4           # Coulomb friction of a point on terrain (0.8 and 2 ranked worse)
+    friction: float = 0.05          # a point's friction coefficient at rest ...
+    friction_per_speed: float = 0.1  # ... plus this times its speed (s per unit): EvoGym's contact drag is viscous
     point_radius: float = 0.035     # contact radius of a point mass: 2r < 0.1, no point slips between two
 
 
@@ -83,10 +92,12 @@ PHYSICS = Physics()
 # soft object's points hit terrain only, and the robot meets the object at segments along its surface
 # edges, inset by r, so that it touches the object's true surface (as EvoGym's point-in-voxel test).
 CAT_TERRAIN, CAT_POINTS, CAT_RIGID_T, CAT_RIGID_P, CAT_OBJECT_POINTS, CAT_OBJECT_SURFACE = 1, 2, 4, 8, 16, 32
+# Collision types: the ground plane's contacts with mesh points get the plane's own friction.
+COLLIDE_FLOOR, COLLIDE_POINT = 1, 2
 
 
 def _bias(substep_dt: float) -> float:
-    """Chipmunk's error bias: the part of a penetration or joint error left after 1 s."""
+    """Chipmunk's error bias: the part of a penetration left after 1 s."""
     return (1.0 - CONTACT_CORRECTION) ** (1.0 / substep_dt)
 
 
@@ -202,6 +213,70 @@ class RigidObject:
     angle: float = 0.0
 
 
+class EdgeLimits:
+    """EvoGym's travel limits, applied after every substep to the points of ``meshes`` (SoftBodies; their
+    moving points are the rows ``sl`` of the state arrays, pinned points stay where they are).
+
+    An edge past +-25 % of its initial length has both ends moved towards (or away from) each other by
+    half of ``LIMIT_CORRECTION`` times the excess; an edge of a rigid voxel past +-3 % by half of all
+    of its excess.  Positions only: the velocities are left as they are, as in EvoGym (which does the
+    rigid edges in a second pass, one edge after the other; here all go in one simultaneous pass, and a
+    point at several edges past their limits takes the mean of their moves: their sum overshoots at our
+    longer substep and blows a rigid cluster apart).  Per mesh, ``incidence`` (edges x moving points:
+    +1 at an edge's first end, -1 at its second) turns positions into edge vectors and edge shifts into
+    point moves, one product each.
+    """
+
+    def __init__(self, meshes):
+        self.parts = []                   # per mesh: rows, incidence, its transpose, |transpose|, pinned term,
+        for soft in meshes:               # low and high lengths, half share
+            mesh, moving = soft.mesh, ~soft.pinned
+            keep = moving[mesh.springs].any(1)
+            springs, rest, rigid = mesh.springs[keep], mesh.rest[keep], mesh.limit[keep] < SOFT_LIMIT
+            signed = np.zeros((len(springs), len(mesh.points)))
+            signed[np.arange(len(springs)), springs[:, 0]] = 1.0
+            signed[np.arange(len(springs)), springs[:, 1]] = -1.0
+            limit = np.where(rigid, TRAVEL_LIMIT[RIGID], SOFT_LIMIT)
+            incidence = signed[:, moving]
+            self.parts.append((
+                soft.sl, incidence, incidence.T.copy(), np.abs(incidence.T),
+                signed[:, ~moving] @ mesh.points[~moving] if not moving.all() else None,   # pinned ends' share
+                rest * (1 - limit), rest * (1 + limit), 0.5 * np.where(rigid, 1.0, LIMIT_CORRECTION)))
+        # pymunk.batch's get/set_space_bodies, with their per-call set-up done once (it is a third of
+        # the cost of a call at this size): one pmBatchedData of positions, walked with Chipmunk's iterator
+        self._buf = pymunk.batch.Buffer()
+        self._batch = pymunk.batch.ffi.new('pmBatchedData *')
+        self._batch.fields = pymunk.batch.BodyFields.POSITION.value
+        self._batch.floatArray, self._batch.intArray = self._buf._float_arr, self._buf._int_arr
+        self._get = pymunk.batch.ffi.addressof(pymunk.batch.lib, 'pmSpaceBodyGetIteratorFuncBatched')
+        self._set = pymunk.batch.ffi.addressof(pymunk.batch.lib, 'pmSpaceBodySetIteratorFuncBatched')
+        self._view = self._view_ptr = None
+
+    def apply(self, space: pymunk.Space) -> None:
+        floats = self._buf._float_arr
+        floats.num = 0
+        pymunk.batch.lib.cpSpaceEachBody(space._space, self._get, self._batch)
+        if self._view is None or floats.arr != self._view_ptr:
+            self._view_ptr = floats.arr
+            self._view = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(-1, 2)
+        moved = False
+        for rows, incidence, moves, touches, pinned_term, low, high, half_share in self.parts:
+            pos = self._view[rows]        # a view into the buffer: moves land in it
+            d = incidence @ pos
+            if pinned_term is not None:
+                d += pinned_term
+            length = np.sqrt(np.einsum('ij,ij->i', d, d))
+            excess = length - _clip(length, low, high)
+            if excess.any():
+                shared = np.maximum(touches @ (excess != 0.0), 1.0)
+                pos -= (moves @ (d * (half_share * excess / length)[:, None])) / shared[:, None]
+                moved = True
+        if moved:
+            count, floats.num = floats.num, 0          # the set iterator reads from the start
+            pymunk.batch.lib.cpSpaceEachBody(space._space, self._set, self._batch)
+            floats.num = count
+
+
 class World:
     """One simulated scene: static terrain boxes, a robot and the task's objects.
 
@@ -224,6 +299,7 @@ class World:
         space.collision_bias = _bias(self._substep_dt)
         self._n_dyn = 0
         self._bodies = []                 # dynamic bodies, in state-array order
+        self._friction_rows, self._friction_shapes = [], []    # moving mesh points: state row, Chipmunk shape
         self._group = 0
 
         r = physics.point_radius
@@ -231,6 +307,9 @@ class World:
         for x0, y0, x1, y1 in (floor, *terrain_boxes):
             self._add_box(space.static_body, (x0, y0, x1, y1), -r, CAT_TERRAIN,
                           CAT_POINTS | CAT_RIGID_T | CAT_OBJECT_POINTS)
+        self._floor_shape = list(space.shapes)[0]
+        self._floor_shape.collision_type = COLLIDE_FLOOR
+        space.on_collision(COLLIDE_FLOOR, COLLIDE_POINT, pre_solve=_floor_friction)
 
         self.objects = [self._add_mesh(build_mesh(g, o), pins) for g, o, pins in soft_objects]
         self.rigid = [self._add_rigid(box) for box in rigid_objects]
@@ -241,6 +320,8 @@ class World:
         self._act_springs = [self.robot.springs[i]._constraint for i in mesh.act_springs]
         self._act_rest = mesh.rest[mesh.act_springs]
         self._act_matrix = mesh.act_matrix
+        self._limits = EdgeLimits([self.robot, *self.objects])
+        self._friction_rows = np.array(self._friction_rows, dtype=np.int64)
 
         self._buf = pymunk.batch.Buffer()
         self._fields = pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY
@@ -268,8 +349,7 @@ class World:
     def _add_mesh(self, mesh: Mesh, pinned, robot: bool = False) -> SoftBody:
         """The mesh's points and springs.  The robot collides with itself (EvoGym does): only points
         joined by a spring, or starting within contact distance of each other (two voxels touching
-        diagonally), are kept from colliding; its actuated edges are held to their travel limit by a
-        joint, since their targets (initial length x action, up to 1.6) go past it.  A soft object's
+        diagonally), are kept from colliding.  Travel limits are :class:`EdgeLimits`'.  A soft object's
         points share one Chipmunk group (no self-collision) and it gets surface segments."""
         space, physics = self.space, self.physics
         self._group += 1
@@ -291,15 +371,17 @@ class World:
             b.position = (float(x), float(y))
             shape = pymunk.Circle(b, physics.point_radius)
             shape.friction = physics.friction
+            shape.collision_type = COLLIDE_POINT
+            if not pinned[i]:
+                self._friction_rows.append(dyn_index[i])
+                self._friction_shapes.append(shape._shape)
             shape.filter = pymunk.ShapeFilter(group=group, categories=category, mask=mask)
             space.add(b, shape)
             bodies.append(b)
         soft = SoftBody(mesh=mesh, sl=slice(start, self._n_dyn), pinned=pinned, dyn_index=dyn_index)
         k = physics.k_soft * mesh.stiffness
         c = spring_damping(k, self._substep_dt, physics.relax_time)
-        bias = _bias(self._substep_dt)
-        held = set(mesh.act_springs.tolist()) if robot else set()
-        for n, ((i, j), rest, k_ij, c_ij, lim) in enumerate(zip(mesh.springs, mesh.rest, k, c, mesh.limit)):
+        for (i, j), rest, k_ij, c_ij in zip(mesh.springs, mesh.rest, k, c):
             a, b = bodies[i], bodies[j]
             if pinned[i] and pinned[j]:
                 soft.springs.append(None)     # both ends held by fixed terrain: nothing to simulate
@@ -307,10 +389,6 @@ class World:
             spring = pymunk.DampedSpring(a, b, (0, 0), (0, 0), float(rest), float(k_ij), float(c_ij))
             spring.collide_bodies = False
             space.add(spring)
-            if lim <= HARD_LIMIT_MAX or n in held:
-                slide = pymunk.SlideJoint(a, b, (0, 0), (0, 0), float(rest * (1 - lim)), float(rest * (1 + lim)))
-                slide.error_bias = bias
-                space.add(slide)
             soft.springs.append(spring)
         if not robot:
             self._add_surface(mesh, bodies, pinned)
@@ -379,12 +457,25 @@ class World:
 
     def step(self, action: np.ndarray) -> None:
         """Advance one env step with ``action`` (already clipped to [0.6, 1.6], one per actuator)."""
+        self._set_friction()
         for spring, rest in zip(self._act_springs, (self._act_rest * (self._act_matrix @ action)).tolist()):
             _set_rest_length(spring, rest)
         for _ in range(self.physics.substeps):
             _space_step(self._cp_space, self._substep_dt)
+            self._limits.apply(self.space)
         self.time += ENV_DT
         self._read()
+
+    def _set_friction(self) -> None:
+        """Each mesh point's friction coefficient for this step: ``friction + friction_per_speed x speed``.
+        EvoGym's contact pushes a point out of a voxel in short kicks and drags it by 1200 v_t while it is
+        inside, so that over time the tangential force is about 0.1 x load x sliding speed (viscous, and
+        proportional to the load like Coulomb friction); Chipmunk's friction with this coefficient is
+        that force, as long as it does not stop the point within a substep."""
+        vel = self.vel[self._friction_rows]
+        speed = np.sqrt(np.einsum('ij,ij->i', vel, vel))
+        for shape, mu in zip(self._friction_shapes, (self.physics.friction + self.physics.friction_per_speed * speed).tolist()):
+            _set_friction(shape, mu)
 
     def _read(self) -> None:
         self._buf.clear()
@@ -421,6 +512,13 @@ class World:
             b.velocity = v
         self._read()
 
+    def max_strain(self) -> float:
+        """Largest |length / initial length - 1| over the robot's edges: EvoGym holds them within 0.25;
+        a mesh torn apart by an unstable step shows far more."""
+        mesh, pos = self.robot.mesh, self.robot_pos()
+        d = pos[mesh.springs[:, 0]] - pos[mesh.springs[:, 1]]
+        return float(np.abs(np.sqrt(np.einsum('ij,ij->i', d, d)) / mesh.rest - 1.0).max())
+
     def finite(self) -> bool:
         return bool(np.isfinite(self.pos).all() and np.isfinite(self.vel).all())
 
@@ -428,9 +526,15 @@ class World:
 # pymunk's DampedSpring.rest_length property costs ~0.7 us (a Python frame around this C setter);
 # an env step sets every actuated spring, so call Chipmunk directly (~0.15 us).
 _set_rest_length = _cp.cpDampedSpringSetRestLength
+_set_friction = _cp.cpShapeSetFriction
+_clip = np._core.umath.clip              # the ufunc itself: np.clip's Python wrapper costs more on 100 values
 # Likewise Space.step's Python wrapper (body checks, post-step callbacks: none used here) costs more
 # than a small step itself; World calls pymunk's Space.step once, then Chipmunk's directly.
 _space_step = _cp.cpSpaceStep
+
+
+def _floor_friction(arbiter, space, data) -> None:
+    arbiter.friction = FLOOR_FRICTION
 
 
 def spring_damping(k, substep_dt: float, relax_time: float):

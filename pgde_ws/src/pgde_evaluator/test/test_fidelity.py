@@ -13,11 +13,12 @@ from pgde_evaluator import bench_fidelity, calibrate, fidelity, sim
 REF = fidelity.load_reference()
 
 # The CI-sized check: Walker-v0, the first 24 bodies x 5 moving gaits (a few seconds).  At the shipped
-# constants these pairs measure rho_dx 0.57, rho_best_gait 0.76, scale 0.97 (the simulator before the
-# calibration: rho_dx 0.41 on Walker's calibration part, scale 0.59); the floors sit a little below,
-# so that a change that breaks the physics fails.
+# constants these pairs measure rho_dx 0.70, rho_best_gait 0.75, scale 1.10 (with Chipmunk joints for
+# the travel limits and Coulomb friction 0.4: 0.57 / 0.76 / 0.97; the simulator before any calibration:
+# rho_dx 0.41 on Walker's calibration part, scale 0.59); the floors sit a little below, so that a change
+# that breaks the physics fails.
 CI_TASK, CI_BODIES = 'Walker-v0', range(24)
-RHO_DX_FLOOR, RHO_BEST_GAIT_FLOOR = 0.5, 0.65
+RHO_DX_FLOOR, RHO_BEST_GAIT_FLOOR = 0.62, 0.65
 SCALE_RANGE = (0.75, 1.3)
 
 
@@ -89,12 +90,14 @@ def test_ci_sized_fidelity_check():
 
 def test_symmetric_bodies_under_symmetric_gaits_stay_nearly_put():
     # solid_h_act, solid_v_act and checker_h_v under rowwave25 and sync25 (left-right symmetric):
-    # EvoGym moves them 1.4 voxels on average, ours 1.9; with 4 solver iterations Chipmunk's sequential
-    # solver pushed them 6.3 voxels sideways (docs/simulator.md, "iterations")
+    # EvoGym moves them 1.4 voxels on average, ours 3.5 at the shipped constants (solid_h_act under
+    # sync25: 15.9 to the left).  Chipmunk's sequential solver breaks the symmetry a little, and EvoGym's
+    # position-only travel limits, which we now share, amplify any turn (docs/simulator.md); with joints
+    # for the limits it was 1.9, and with 4 solver iterations 6.3.
     gaits = [g for g in REF['gaits'] if g['name'] in ('rowwave25', 'sync25')]
     dx = [fidelity.replay('Walker-v0', REF['bodies'][REF['body_names'].index(name)], g)[0].dx
           for name in ('solid_h_act', 'solid_v_act', 'checker_h_v') for g in gaits]
-    assert np.mean(np.abs(dx)) < 3.0, dx
+    assert np.mean(np.abs(dx)) < 5.0, dx
 
 
 def test_score_orders_better_figures_higher():
@@ -118,3 +121,24 @@ def _first_bodies(n, replay_pairs):
     def limited(tasks, select=range, physics=sim.PHYSICS, pool=None):
         return replay_pairs(tasks, lambda k: list(select(k))[:n], physics, pool)
     return limited
+
+
+def measured_file(tmp_path, bodies, gaits=None):
+    """A file as tools/evogym_measure.py writes it, here made of reference episodes (no EvoGym needed)."""
+    path = tmp_path / 'measured.json'
+    path.write_text(json.dumps({'task': 'Walker-v0', 'gaits': gaits or fidelity.gait_names(),
+                                'bodies': [REF['bodies'][i] for i in bodies],
+                                'results': [REF['tasks']['Walker-v0']['results'][i] for i in bodies]}))
+    return path
+
+
+def test_measured_bodies_replay_like_the_reference(tmp_path):
+    task, ours, evo = fidelity.replay_measured(measured_file(tmp_path, [2, 5]))
+    ref_ours, ref_evo = fidelity.replay_pairs([task], lambda n: [2, 5])
+    assert [e.dx for e in ours[1]] == [e.dx for e in ref_ours[(task, 5)]]
+    assert [e.dx for e in evo[0]] == [e.dx for e in ref_evo[(task, 2)]]
+
+
+def test_measured_file_with_other_gaits_is_refused(tmp_path):
+    with pytest.raises(ValueError, match='gaits'):
+        fidelity.replay_measured(measured_file(tmp_path, [0], gaits=['colwave12']))

@@ -75,3 +75,40 @@ def test_no_jitter_at_rest():
     world = settle(sim.World(np.array([[1, 2, 3, 4, 3], [4, 3, 2, 1, 4], [3, 4, 4, 3, 2]]), (1, 1),
                              terrain_boxes=GROUND), 400)
     assert np.abs(world.robot_vel()).max() < 0.01
+
+
+def free_body_turn(body, mid, amplitude, steps=100):
+    """Degrees a body floating in empty space has turned, step by step, under the column wave
+    mid + amplitude sin(2 pi t / 12 + 2 pi col / 5)."""
+    world = sim.World(np.array(body), (10, 500))
+    cols = np.nonzero(np.isin(np.array(body), (H_ACT, V_ACT)))[1]
+    p0 = world.robot_pos() - world.robot_pos().mean(0)
+    turned = []
+    for t in range(steps):
+        world.step(mid + amplitude * np.sin(2 * np.pi * t / 12 + 2 * np.pi * cols / 5))
+        p = world.robot_pos() - world.robot_pos().mean(0)
+        turned.append(np.degrees(np.arctan2((p0[:, 0] * p[:, 1] - p0[:, 1] * p[:, 0]).sum(), (p0 * p).sum())))
+    return turned
+
+
+def test_travel_limits_turn_a_free_body_as_evogyms_do():
+    # A rigid voxel on the right of two horizontal actuators, floating free: where the actuators pull an
+    # edge past its limit, EvoGym moves the points back without touching their velocities, which is not
+    # angular-momentum conserving, and the body spins up: EvoGym 2.0 turns it 1.7 / 6.0 / 21.3 degrees
+    # after 25 / 50 / 100 steps (measured with pip's evogym 2.0.0, docs/simulator.md).  Ours must too.
+    turned = free_body_turn([[0, RIGID], [H_ACT, H_ACT]], 1.1, 0.5)
+    assert -30 < turned[99] < -12 and abs(turned[99]) > 2.5 * abs(turned[49])     # accelerating
+    # with a soft voxel and actions that never reach a limit, nothing but the springs acts: EvoGym turns
+    # it 0.08 / 0.17 / 0.36 degrees, at a steady rate, and so do we
+    turned = free_body_turn([[0, SOFT], [H_ACT, H_ACT]], 1.0, 0.2)
+    assert -0.6 < turned[99] < -0.2 and abs(turned[99]) < 2.5 * abs(turned[49])
+
+
+def test_a_cluster_of_rigid_voxels_under_hard_actuation_holds_together():
+    # a body whose rigid edges, several at a point, all go past their limit at once: summing their
+    # corrections (instead of taking their mean) tore it apart within 10 steps
+    body = np.array([[1, 2, 4, 1, 0], [4, 4, 1, 4, 1], [0, 1, 4, 2, 0], [0, 4, 2, 2, 3], [4, 3, 1, 0, 0]])
+    world = sim.World(sim.crop(body), (1, 1), terrain_boxes=GROUND)
+    for t in range(300):
+        world.step(np.full(world.n_actuators, 1.1 + 0.5 * np.sin(2 * np.pi * t / 25)))
+        assert world.max_strain() < 0.5, t

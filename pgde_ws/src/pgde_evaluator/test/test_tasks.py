@@ -7,6 +7,7 @@ from gymnasium.utils.env_checker import check_env
 
 import pgde_evaluator.tasks as tasks
 from pgde_core import SPEED_BOT, InvalidBodyError, sample_random_body
+from pgde_evaluator.bench_sim import TORN_STRAIN
 from pgde_evaluator.terrain import load_world
 
 SPEED = np.array(SPEED_BOT)
@@ -50,6 +51,7 @@ def test_random_bodies_stay_finite(task):
         for _ in range(200):
             obs, r, term, trunc, _ = env.step(env.action_space.sample())
             assert np.isfinite(obs).all() and np.isfinite(r)
+            assert env.unwrapped.sim.max_strain() < TORN_STRAIN
             if term or trunc:
                 break
 

@@ -1,0 +1,124 @@
+#!/usr/bin/env python3
+"""Measure EvoGym itself, for checking our simulator against it beyond the shipped reference.
+
+Runs in its own interpreter with EvoGym installed, never in the project's venv (EvoGym 2.0's wheels
+exist for CPython 3.7-3.10 only):
+
+    python3.10 -m venv /tmp/evogym-venv && /tmp/evogym-venv/bin/pip install evogym==2.0.0
+    /tmp/evogym-venv/bin/python tools/evogym_measure.py episodes Walker-v0 --bodies 60 --seed 1001 --out dev.json
+    /tmp/evogym-venv/bin/python tools/evogym_measure.py free-turn
+
+``episodes``: new bodies from EvoGym's ``sample_robot`` (seeded; not the reference's, which were drawn
+with seed 7) x the reference's six gaits, with the reference's protocol (``reset(seed=0)``, up to 500
+env steps, the robot's mean point every 25 steps, in voxels).  The output file is read by
+``python -m pgde_evaluator.bench_fidelity --extra FILE``: a second, independent check of a model
+that was chosen on the reference's calibration part.
+
+``free-turn``: bodies floating in empty space under a column wave, and the angle they have turned
+after 25, 50 and 100 steps -- what sim.py's travel limits were checked against (docs/simulator.md).
+
+This script only drives EvoGym through its public Python API; nothing of EvoGym is in the project.
+"""
+
+import argparse
+import json
+import random
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REFERENCE = Path(__file__).resolve().parents[1] / 'pgde_ws/src/pgde_evaluator/pgde_evaluator/data/evogym_reference.json'
+STEPS, SAMPLE_EVERY = 500, 25
+FREE_BODIES = [([[0, 1], [3, 3]], 1.1, 0.5), ([[0, 1], [3, 3]], 1.0, 0.2), ([[0, 2], [3, 3]], 1.1, 0.5),
+               ([[0, 2], [3, 3]], 1.0, 0.2), ([[2, 2], [3, 3]], 1.1, 0.5), ([[3, 3], [3, 3]], 1.1, 0.5)]
+
+
+def gait_action(gait, rows, cols, t):
+    """The reference's gait formula (shared/calibration/README.md)."""
+    if gait['period'] is None:
+        return np.ones(len(rows))
+    phase = {'col': 2 * np.pi * cols / 5, 'row': 2 * np.pi * rows / 5, 'zero': 0 * cols}[gait['phase_mode']]
+    return 1.1 + 0.5 * np.sin(2 * np.pi * t / gait['period'] + phase)
+
+
+def episode(task, body, gait):
+    import gymnasium as gym
+    import evogym.envs  # noqa: F401  (registers the tasks)
+    env = gym.make(task, body=body)
+    env.reset(seed=0)
+    sim = env.unwrapped.sim
+    rows, cols = np.nonzero(np.isin(body, (3, 4)))
+
+    def com():
+        return sim.object_pos_at_time(sim.get_time(), 'robot').mean(1).tolist()   # voxels
+    out = {'com': [com()], 'return': 0.0}
+    steps, terminated = 0, False
+    for t in range(STEPS):
+        _, reward, terminated, truncated, _ = env.step(gait_action(gait, rows, cols, t))
+        out['return'] += float(reward)
+        steps += 1
+        if steps % SAMPLE_EVERY == 0:
+            out['com'].append(com())
+        if terminated or truncated:
+            break
+    out.update(com_end=com(), ended_at=steps, terminated=bool(terminated and steps < STEPS))
+    env.close()
+    return out
+
+
+def episodes(args):
+    from evogym import sample_robot
+    gaits = json.loads(REFERENCE.read_text())['gaits']
+    random.seed(args.seed)
+    np.random.seed(args.seed)
+    bodies = [sample_robot((5, 5))[0].astype(int) for _ in range(args.bodies)]
+    results = []
+    for n, body in enumerate(bodies, 1):
+        results.append([episode(args.task, body, g) for g in gaits])
+        Path(args.out).write_text(json.dumps({
+            'task': args.task, 'sampler_seed': args.seed, 'gaits': [g['name'] for g in gaits],
+            'protocol': 'gym.make(task, body=body); reset(seed=0); up to 500 steps; com in voxels every 25 steps',
+            'bodies': [b.tolist() for b in bodies[:n]], 'results': results}))
+        print(f'{args.task}: body {n}/{len(bodies)}', flush=True)
+
+
+def free_turn(_args):
+    from evogym import EvoSim, EvoWorld
+    for body, mid, amplitude in FREE_BODIES:
+        world = EvoWorld()
+        world.add_from_array('robot', np.array(body), 10, 50, connections=None)
+        sim = EvoSim(world)
+        sim.reset()
+        cols = np.nonzero(np.isin(np.array(body), (3, 4)))[1]
+        p0 = sim.object_pos_at_time(sim.get_time(), 'robot').T
+        p0 = p0 - p0.mean(0)
+        turned = []
+        for t in range(100):
+            sim.set_action('robot', mid + amplitude * np.sin(2 * np.pi * t / 12 + 2 * np.pi * cols / 5))
+            sim.step()
+            p = sim.object_pos_at_time(sim.get_time(), 'robot').T
+            p = p - p.mean(0)
+            turned.append(np.degrees(np.arctan2((p0[:, 0] * p[:, 1] - p0[:, 1] * p[:, 0]).sum(), (p0 * p).sum())))
+        print(json.dumps({'body': body, 'action': f'{mid} + {amplitude} sin', 'turned_deg_25_50_100':
+                          [round(turned[i], 2) for i in (24, 49, 99)]}))
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest='command', required=True)
+    ep = sub.add_parser('episodes', help='new sampled bodies x the reference gaits on one task')
+    ep.add_argument('task')
+    ep.add_argument('--bodies', type=int, default=40)
+    ep.add_argument('--seed', type=int, required=True, help='sample_robot seed (the reference used 7)')
+    ep.add_argument('--out', required=True)
+    sub.add_parser('free-turn', help='free-floating bodies: how far they turn')
+    args = parser.parse_args(argv)
+    if args.command == 'episodes' and args.seed == 7:
+        parser.error('seed 7 draws the reference bodies themselves; pick another')
+    {'episodes': episodes, 'free-turn': free_turn}[args.command](args)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
