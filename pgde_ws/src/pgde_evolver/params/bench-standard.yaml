@@ -17,7 +17,8 @@
 # generator calls, ~3.5 hours with 2 workers; whole runs of GA and PGDE, seed 0, at the real
 # budgets while the machine was shared (load 3-6): 2.1 / 2.4 / 2.1 s per evaluation on Pusher /
 # UpStepper / PlatformJumper -> 9.3 core-hours, ~4.6 hours with 2 workers (docs/bench.md).
-# Count on 3.5-5 hours; resumable, so it can be finished over several sittings.
+# The simulator has since become ~0.77x as fast per env step (EvoGym's travel limits and friction):
+# count on 4.5-6.5 hours; resumable, so it can be finished over several sittings.
 seeds: [0, 1, 2, 3, 4]
 budget:
   Pusher-v0: 100                 # easy
