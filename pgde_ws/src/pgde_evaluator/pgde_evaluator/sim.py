@@ -304,11 +304,10 @@ class World:
 
         r = physics.point_radius
         floor = (-FLOOR_HALF_WIDTH, -1.0, FLOOR_HALF_WIDTH, 0.0)
-        for x0, y0, x1, y1 in (floor, *terrain_boxes):
-            self._add_box(space.static_body, (x0, y0, x1, y1), -r, CAT_TERRAIN,
-                          CAT_POINTS | CAT_RIGID_T | CAT_OBJECT_POINTS)
-        self._floor_shape = list(space.shapes)[0]
-        self._floor_shape.collision_type = COLLIDE_FLOOR
+        for box in (floor, *terrain_boxes):
+            shape = self._add_box(space.static_body, box, -r, CAT_TERRAIN, CAT_POINTS | CAT_RIGID_T | CAT_OBJECT_POINTS)
+            if box is floor:
+                shape.collision_type = COLLIDE_FLOOR
         space.on_collision(COLLIDE_FLOOR, COLLIDE_POINT, pre_solve=_floor_friction)
 
         self.objects = [self._add_mesh(build_mesh(g, o), pins) for g, o, pins in soft_objects]
@@ -345,11 +344,12 @@ class World:
         shape.friction = 1.0
         shape.filter = pymunk.ShapeFilter(categories=category, mask=mask)
         self.space.add(shape)
+        return shape
 
     def _add_mesh(self, mesh: Mesh, pinned, robot: bool = False) -> SoftBody:
         """The mesh's points and springs.  The robot collides with itself (EvoGym does): only points
         joined by a spring, or starting within contact distance of each other (two voxels touching
-        diagonally), are kept from colliding.  Travel limits are :class:`EdgeLimits`'.  A soft object's
+        diagonally), are kept from colliding; travel limits are :class:`EdgeLimits`.  A soft object's
         points share one Chipmunk group (no self-collision) and it gets surface segments."""
         space, physics = self.space, self.physics
         self._group += 1

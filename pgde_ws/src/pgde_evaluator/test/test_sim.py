@@ -112,3 +112,16 @@ def test_a_cluster_of_rigid_voxels_under_hard_actuation_holds_together():
     for t in range(300):
         world.step(np.full(world.n_actuators, 1.1 + 0.5 * np.sin(2 * np.pi * t / 25)))
         assert world.max_strain() < 0.5, t
+
+
+def test_ground_plane_grips_harder_than_voxel_terrain():
+    # EvoGym's ground plane has Coulomb friction 2; on its voxels the drag is viscous, ~0.1 x load x speed
+    def slide(terrain):
+        world = settle(sim.World(np.array([[RIGID, RIGID]]), (3, 1 if terrain else 0),
+                                 terrain_boxes=GROUND if terrain else ()), 100)
+        x0 = world.robot_pos()[:, 0].mean()
+        world.push_robot((1.0, 0.0))
+        settle(world, 100)
+        return world.robot_pos()[:, 0].mean() - x0
+    on_plane, on_voxels = slide(False), slide(True)
+    assert 0 < on_plane < 0.5 * on_voxels, (on_plane, on_voxels)
