@@ -138,14 +138,18 @@ def _replay_body(args) -> list:
     return [replay(task, body, g, physics)[0] for g in load_reference()['gaits']]
 
 
+def _replay_bodies(task: str, bodies, physics: sim.Physics, pool) -> list:
+    """[[Episode per reference gait] per body] for the grids ``bodies``, on ``pool`` if given."""
+    jobs = [(task, body, physics) for body in bodies]
+    return list((pool.map if pool is not None else map)(_replay_body, jobs))
+
+
 def replay_task(task: str, bodies=None, physics: sim.Physics = sim.PHYSICS, pool=None) -> dict:
     """{body index: [Episode per reference gait]} for ``bodies`` (default: all the task has)."""
     ref = load_reference()
     if bodies is None:
         bodies = range(ref['tasks'][task]['n_bodies'])
-    jobs = [(task, ref['bodies'][i], physics) for i in bodies]
-    results = (pool.map if pool is not None else map)(_replay_body, jobs)
-    return dict(zip(bodies, results))
+    return dict(zip(bodies, _replay_bodies(task, [ref['bodies'][i] for i in bodies], physics, pool)))
 
 
 def reference_episodes(task: str, bodies) -> dict:
@@ -171,8 +175,7 @@ def replay_measured(path, physics: sim.Physics = sim.PHYSICS, pool=None) -> tupl
     if data.get('gaits') != gait_names():
         raise ValueError(f'{path}: its gaits {data.get("gaits")} are not the reference\'s {gait_names()}')
     task = data['task']
-    jobs = [(task, body, physics) for body in data['bodies']]
-    ours = dict(enumerate((pool.map if pool is not None else map)(_replay_body, jobs)))
+    ours = dict(enumerate(_replay_bodies(task, data['bodies'], physics, pool)))
     evo = {i: [Episode.from_reference(e) for e in gaits] for i, gaits in enumerate(data['results'])}
     return task, ours, evo
 

@@ -213,6 +213,42 @@ class RigidObject:
     angle: float = 0.0
 
 
+class BodyBatch:
+    """One set of fields of every body in a space, read and written through pymunk.batch as a numpy
+    array (a row per body: dynamic bodies first, in the order they were added, then statics).
+
+    pymunk's get/set_space_bodies build their call's set-up anew each time, a third of the cost of a
+    call at this size; it is built once here.  The buffer keeps its memory across reads, so the numpy
+    view is made again only when that memory moved; it is overwritten by the next read.
+    """
+
+    def __init__(self, fields: pymunk.batch.BodyFields, floats_per_body: int):
+        self._buf = pymunk.batch.Buffer()
+        self._data = pymunk.batch.ffi.new('pmBatchedData *')
+        self._data.fields = fields.value
+        self._data.floatArray, self._data.intArray = self._buf._float_arr, self._buf._int_arr
+        self._get = pymunk.batch.ffi.addressof(pymunk.batch.lib, 'pmSpaceBodyGetIteratorFuncBatched')
+        self._set = pymunk.batch.ffi.addressof(pymunk.batch.lib, 'pmSpaceBodySetIteratorFuncBatched')
+        self._width = floats_per_body
+        self._view = self._view_ptr = None
+
+    def read(self, space: pymunk.Space) -> np.ndarray:
+        self._buf.clear()
+        pymunk.batch.lib.cpSpaceEachBody(space._space, self._get, self._data)
+        floats = self._buf._float_arr
+        if self._view is None or floats.arr != self._view_ptr:
+            self._view_ptr = floats.arr
+            self._view = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(-1, self._width)
+        return self._view
+
+    def write(self, space: pymunk.Space) -> None:
+        """Set every body from the view's values, as the last read left them or as changed since."""
+        floats = self._buf._float_arr
+        count, floats.num = floats.num, 0          # the set iterator reads from the start
+        pymunk.batch.lib.cpSpaceEachBody(space._space, self._set, self._data)
+        floats.num = count
+
+
 class EdgeLimits:
     """EvoGym's travel limits, applied after every substep to the points of ``meshes`` (SoftBodies; their
     moving points are the rows ``sl`` of the state arrays, pinned points stay where they are).
@@ -242,26 +278,13 @@ class EdgeLimits:
                 soft.sl, incidence, incidence.T.copy(), np.abs(incidence.T),
                 signed[:, ~moving] @ mesh.points[~moving] if not moving.all() else None,   # pinned ends' share
                 rest * (1 - limit), rest * (1 + limit), 0.5 * np.where(rigid, 1.0, LIMIT_CORRECTION)))
-        # pymunk.batch's get/set_space_bodies, with their per-call set-up done once (it is a third of
-        # the cost of a call at this size): one pmBatchedData of positions, walked with Chipmunk's iterator
-        self._buf = pymunk.batch.Buffer()
-        self._batch = pymunk.batch.ffi.new('pmBatchedData *')
-        self._batch.fields = pymunk.batch.BodyFields.POSITION.value
-        self._batch.floatArray, self._batch.intArray = self._buf._float_arr, self._buf._int_arr
-        self._get = pymunk.batch.ffi.addressof(pymunk.batch.lib, 'pmSpaceBodyGetIteratorFuncBatched')
-        self._set = pymunk.batch.ffi.addressof(pymunk.batch.lib, 'pmSpaceBodySetIteratorFuncBatched')
-        self._view = self._view_ptr = None
+        self._positions = BodyBatch(pymunk.batch.BodyFields.POSITION, 2)
 
     def apply(self, space: pymunk.Space) -> None:
-        floats = self._buf._float_arr
-        floats.num = 0
-        pymunk.batch.lib.cpSpaceEachBody(space._space, self._get, self._batch)
-        if self._view is None or floats.arr != self._view_ptr:
-            self._view_ptr = floats.arr
-            self._view = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(-1, 2)
+        view = self._positions.read(space)
         moved = False
         for rows, incidence, moves, touches, pinned_term, low, high, half_share in self.parts:
-            pos = self._view[rows]        # a view into the buffer: moves land in it
+            pos = view[rows]              # a view into the buffer: moves land in it
             d = incidence @ pos
             if pinned_term is not None:
                 d += pinned_term
@@ -272,9 +295,7 @@ class EdgeLimits:
                 pos -= (moves @ (d * (half_share * excess / length)[:, None])) / shared[:, None]
                 moved = True
         if moved:
-            count, floats.num = floats.num, 0          # the set iterator reads from the start
-            pymunk.batch.lib.cpSpaceEachBody(space._space, self._set, self._batch)
-            floats.num = count
+            self._positions.write(space)
 
 
 class World:
@@ -322,9 +343,7 @@ class World:
         self._limits = EdgeLimits([self.robot, *self.objects])
         self._friction_rows = np.array(self._friction_rows, dtype=np.int64)
 
-        self._buf = pymunk.batch.Buffer()
-        self._fields = pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY
-        self._view = self._view_ptr = None
+        self._state_batch = BodyBatch(pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY, 4)
         space.step(0.0)                   # once through pymunk: it checks every body's mass/moment
         self._cp_space = space._space
         self.time = 0.0
@@ -478,15 +497,8 @@ class World:
             _set_friction(shape, mu)
 
     def _read(self) -> None:
-        self._buf.clear()
-        pymunk.batch.get_space_bodies(self.space, self._fields, self._buf)
-        # Dynamic bodies come first, in the order they were added (statics follow).  The batch array
-        # keeps its memory across clear(), so the numpy view is made once (again only if it moved);
-        # the state is copied because the next read overwrites that memory.
-        if self._view is None or self._buf._float_arr.arr != self._view_ptr:
-            self._view_ptr = self._buf._float_arr.arr
-            self._view = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(-1, 4)[:self._n_dyn]
-        self.state = self._view.copy()
+        # copied: the next read overwrites the batch's memory
+        self.state = self._state_batch.read(self.space)[:self._n_dyn].copy()
         self.pos, self.vel = self.state[:, :2], self.state[:, 2:]
         for obj in self.rigid:            # rigid bodies: batch gives their centre; angle read directly
             obj.angle = obj.body.angle
