@@ -2,7 +2,7 @@
 
     bench --preset quick|standard|ppo-small|paper|<path.yaml> [--out DIR] [--workers N] [--json]
           [--methods M ...] [--tasks T ...] [--seeds S ...] [--sweep-pm 0.3,0.5,0.7] [--sweep-eps-eta]
-          [--report-dir DIR] [--report-only] [--on-ros [--discovery-wait S]]
+          [--generator KEY=VALUE ...] [--report-dir DIR] [--report-only] [--on-ros [--discovery-wait S]]
 
 Runs methods x tasks x seeds at equal budgets (the preset says which: params/bench-*.yaml),
 in a pool of ``--workers`` processes (spawn, one torch thread each).  A run is one
@@ -33,11 +33,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import List, Optional, Sequence
 
-from .bench_presets import PRESETS, RunSpec, load_preset, run_config, run_specs
+from .bench_presets import PRESETS, RunSpec, generator_settings, load_preset, run_config, run_specs
 from .config import METHODS, EvolutionConfig
 
 # Parameters that name a run rather than define it: a bag differing only in these is the same run.
 NAMING_PARAMETERS = ('run_id', 'record_dir')
+# The generator's settings (GuidanceConfig) of a run are recorded among its versions under this key.
+GENERATOR_VERSION_KEY = 'bench_generator'
 BAG_NAME = re.compile(r'^seed(\d+)\.mcap$')
 
 
@@ -60,10 +62,10 @@ def _comparable(params: dict) -> dict:
     return {k: v for k, v in params.items() if k not in NAMING_PARAMETERS}
 
 
-def run_status(spec: RunSpec, config: EvolutionConfig, out: Path):
+def run_status(spec: RunSpec, config: EvolutionConfig, out: Path, generator: Optional[dict] = None):
     """('done' | 'partial' | 'new', the most complete readable bag of the run or None, BagContents or None).
 
-    Raises ValueError when a bag of this run was recorded with other parameters.
+    Raises ValueError when a bag of this run was recorded with other parameters or generator settings.
     """
     from .bag import BagError, read_run
     best = None
@@ -78,6 +80,10 @@ def run_status(spec: RunSpec, config: EvolutionConfig, out: Path):
             raise ValueError(f'{path} was recorded with other parameters ('
                              + ', '.join(f'{k}: {a!r} in the bag, {b!r} now' for k, (a, b) in diff.items())
                              + '); delete it or use another --out')
+        recorded = contents.versions.get(GENERATOR_VERSION_KEY, '{}')
+        if config.settings.diffusion and recorded != json.dumps(generator or {}):
+            raise ValueError(f'{path} was recorded with other generator settings ({recorded} in the bag, '
+                             f'{json.dumps(generator or {})} now); delete it or use another --out')
         used = contents.summaries[-1].evaluations_used if contents.summaries else 0
         if best is None or used >= best[2]:
             best = (path, contents, used)
@@ -139,15 +145,16 @@ class RemoteEvaluations:
                 raise RuntimeError(f'ROS evaluators: {payload}')
 
 
-def _generator(weights: Optional[str]):
-    if weights not in _GENERATOR:
+def _generator(weights: Optional[str], settings: dict):
+    key = (weights, json.dumps(settings))
+    if key not in _GENERATOR:
         import torch
-        from pgde_generator.generator import OffspringGenerator
+        from pgde_generator.generator import GuidanceConfig, OffspringGenerator
         # One core per worker; also fixes the generator's answers (see generator.py).  Set here, not at
         # the worker's start, so that runs without a generator never import torch (PPO sets its own).
         torch.set_num_threads(1)
-        _GENERATOR[weights] = OffspringGenerator(weights=weights)
-    return _GENERATOR[weights]
+        _GENERATOR[key] = OffspringGenerator(GuidanceConfig(**settings), weights=weights)
+    return _GENERATOR[key]
 
 
 def run_one(job: dict) -> dict:
@@ -174,8 +181,10 @@ def run_one(job: dict) -> dict:
         else:
             evaluate = make_evaluate_batch(config.task, evaluator.get('mode', 'ppo'), evaluator.get('steps'))
             used = f'{evaluator.get("mode")} {evaluator.get("steps")} steps'
-        generate = _generator(job.get('weights')).generate if config.settings.diffusion else None
-        versions = {'bench_evaluator': used, 'bench_preset': str(job.get('preset', ''))}
+        settings = job.get('generator') or {}
+        generate = _generator(job.get('weights'), settings).generate if config.settings.diffusion else None
+        versions = {'bench_evaluator': used, 'bench_preset': str(job.get('preset', '')),
+                    GENERATOR_VERSION_KEY: json.dumps(settings)}
         bag.parent.mkdir(parents=True, exist_ok=True)
         # The run's own progress lines (one per generation) go beside its bag, to follow a long run.
         with BagRecorder(path, copy_from=copy_from) as recorder, open(bag.with_suffix('.log'), 'a') as log:
@@ -212,10 +221,11 @@ class BenchPlan:
 
 def plan(preset: dict, specs: Sequence[RunSpec], out: Path, weights: Optional[str]) -> BenchPlan:
     result = BenchPlan(list(specs))
+    generator = generator_settings(preset)
     for spec in specs:
         config = run_config(preset, spec, out)
         try:
-            status, path, _ = run_status(spec, config, out)
+            status, path, _ = run_status(spec, config, out, generator)
         except ValueError as exc:
             result.errors.append(str(exc))
             continue
@@ -223,7 +233,7 @@ def plan(preset: dict, specs: Sequence[RunSpec], out: Path, weights: Optional[st
             result.done.append(spec)
             continue
         result.jobs.append(dict(spec=spec, config=config.to_dict(), out=str(out), evaluator=preset.get('evaluator', {}),
-                                weights=weights, preset=preset.get('source', ''),
+                                weights=weights, generator=generator, preset=preset.get('source', ''),
                                 resume_from=str(path) if status == 'partial' else None))
     return result
 
@@ -307,6 +317,9 @@ def _parser():
                    help='also run PGDE at these fixed p_m (Fig. 3; no value: the preset\'s sweep_pm values)')
     p.add_argument('--sweep-eps-eta', action='store_true', help='also run the preset\'s epsilon x eta grid (Fig. 4)')
     p.add_argument('--weights', default=None, help='generator prior weights (default: the shipped prior.pt)')
+    p.add_argument('--generator', nargs='+', default=[], metavar='KEY=VALUE',
+                   help='generator settings (GuidanceConfig fields, e.g. lam=60 t_thresh=50) over the preset\'s '
+                        '"generator:" section; runs with other settings need another --out')
     p.add_argument('--report-dir', default=None, help='tables and plots go here (default OUT/report)')
     p.add_argument('--report-only', action='store_true', help='run nothing; write the report from the bags in OUT')
     p.add_argument('--on-ros', action='store_true', help='send every evaluation to the evaluator nodes on the ROS graph '
@@ -320,6 +333,7 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
         preset = load_preset(args.preset)
+        preset['generator'] = generator_settings(preset, args.generator)
         if args.sweep_pm == []:
             args.sweep_pm = list((preset.get('sweep_pm') or {}).get('values', []))
         specs = run_specs(preset, args.methods, args.tasks, args.seeds, args.sweep_pm, args.sweep_eps_eta)

@@ -60,6 +60,40 @@ def load_preset(name: str) -> dict:
     return preset
 
 
+def generator_settings(preset: dict, overrides: Sequence[str] = ()) -> dict:
+    """The generator's settings for every run: the preset's ``generator:`` mapping (fields of
+    pgde_generator's GuidanceConfig, e.g. ``lam``, ``t_thresh``), then ``overrides`` ('KEY=VALUE').
+
+    Checked by building the GuidanceConfig (unknown names and bad values raise ValueError); {} when
+    nothing is set, and then torch is not imported.
+    """
+    if not isinstance(preset.get('generator') or {}, dict):
+        raise ValueError(f'{preset.get("source", "preset")}: generator: is a mapping of GuidanceConfig fields')
+    settings = dict(preset.get('generator') or {})
+    for item in overrides:
+        key, sep, value = item.partition('=')
+        if not sep or not key:
+            raise ValueError(f'--generator takes KEY=VALUE, got {item!r}')
+        settings[key.strip()] = yaml.safe_load(value)
+    if not settings:
+        return {}
+    from pgde_generator.generator import GuidanceConfig
+    known = {f.name: f for f in dataclasses.fields(GuidanceConfig)}
+    unknown = sorted(set(settings) - set(known))
+    if unknown:
+        raise ValueError(f'unknown generator setting(s) {", ".join(unknown)}; known: {", ".join(known)}')
+    for key, value in settings.items():  # a value of the field's own type (ints stay ints, 60 -> 60.0)
+        kind = type(getattr(GuidanceConfig(), key))
+        if kind is bool and not isinstance(value, bool) or kind is not bool and isinstance(value, bool):
+            raise ValueError(f'generator setting {key}: expected {kind.__name__}, got {value!r}')
+        try:
+            settings[key] = kind(value)
+        except (TypeError, ValueError):
+            raise ValueError(f'generator setting {key}: expected {kind.__name__}, got {value!r}') from None
+    GuidanceConfig(**settings)  # its own range checks
+    return dict(sorted(settings.items()))
+
+
 def task_id(task: str) -> str:
     return task if task.startswith(TASK_PREFIX) else TASK_PREFIX + task
 

@@ -453,6 +453,12 @@ def _machine() -> str:
             f'Python {platform.python_version()}')
 
 
+def _generator_text(settings) -> str:
+    if not settings:
+        return 'the defaults of pgde_generator.generator.GuidanceConfig'
+    return ', '.join(f'{k}={v}' for k, v in settings.items()) + ' (the rest GuidanceConfig\'s defaults)'
+
+
 def _prior_text(weights) -> str:
     """Which generator prior the diffusion runs used: path, sha256 prefix, and its recipe's steps."""
     import hashlib
@@ -520,6 +526,7 @@ def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str 
           f'- machine: {_machine()}; {workers} worker(s)',
           f'- evaluator: {evaluator.get("mode")} mode, {evaluator.get("steps")} env steps per evaluation',
           f'- generator prior: {_prior_text(weights)}',
+          f'- generator settings: {_generator_text(preset.get("generator"))}',
           f'- wall time of this invocation: {_fmt_duration(wall_s) if math.isfinite(wall_s) else "(report only)"}; '
           f'sum of the runs\' own wall times: {_fmt_duration(run_wall)}',
           f'- finished runs: {len(records)} of {len(specs)}',

@@ -4,6 +4,7 @@ nothing; a truncated bag is resumed to the same result; presets expand to valid 
 
 import json
 import math
+import re
 import shutil
 from pathlib import Path
 
@@ -163,6 +164,57 @@ def test_bag_with_other_parameters_is_reported_not_overwritten(tiny, capsys, tmp
     assert any('budget: 8 in the bag, 10 now' in l for l in lines)
     assert (work / 'Walker-v0' / 'ga' / 'seed0.mcap').read_bytes() == before
 
+
+
+def test_generator_settings_are_checked_recorded_and_guard_resume(tiny, capsys, tmp_path):
+    preset, out, weights = tiny
+    loaded = bench_presets.load_preset(str(preset))
+    assert bench_presets.generator_settings(loaded) == {}
+    assert bench_presets.generator_settings(dict(loaded, generator={'lam': 60}), ['t_thresh=50']) == \
+        {'lam': 60.0, 't_thresh': 50}
+    for bad, message in ((['nope=1'], 'unknown generator setting(s) nope'), (['lam'], 'KEY=VALUE'),
+                         (['lam=-1'], 'lam must be finite and >= 0'), (['t_thresh=x'], 'expected int')):
+        with pytest.raises(ValueError, match=re.escape(message)):
+            bench_presets.generator_settings(loaded, bad)
+    assert bench.main(['--preset', str(preset), '--out', str(tmp_path / 'x'), '--generator', 'nope=1']) == 2
+    assert 'unknown generator setting(s) nope' in capsys.readouterr().err
+
+    work = tmp_path / 'out'
+    argv = ['--preset', preset, '--out', work, '--weights', weights, '--methods', 'pgde', '--seeds', '0']
+    code, lines = run_main(capsys, *argv, '--generator', 'lam=0')
+    assert code == 0
+    bag = work / 'Walker-v0' / 'pgde' / 'seed0.mcap'
+    assert json.loads(read_run(bag).versions[bench.GENERATOR_VERSION_KEY]) == {'lam': 0.0}
+    assert 'generator settings: lam=0.0' in (work / 'report' / 'tables.md').read_text()
+    before = bag.read_bytes()
+    code, lines = run_main(capsys, *argv)  # the default lambda: not the run in the bag
+    assert 'recorded with other generator settings ({"lam": 0.0} in the bag, {} now)' in '\n'.join(lines)
+    assert bag.read_bytes() == before
+
+
+def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
+    from pgde_evolver import guidance_check
+    from pgde_generator.generator import OffspringGenerator
+    preset, out, weights = tiny
+    run_main(capsys, '--preset', preset, '--out', out, '--weights', weights)  # finished already if run in order
+    generator = OffspringGenerator(weights=str(weights))
+    assert guidance_check.check_run(out / 'Walker-v0' / 'ga' / 'seed0.mcap', generator) is None  # no diffusion
+    bag = out / 'Walker-v0' / 'pgde' / 'seed0.mcap'
+    row = guidance_check.check_run(bag, generator)
+    run = read_run(bag)
+    later = [r for s in run.summaries[1:] for r in s.offspring if r.ok]
+    assert row['n_diffusion'] == sum(r.candidate.origin == 'diffusion' for r in later) > 0
+    assert row['n_diffusion'] + row['n_mutation'] == len(later)
+    assert math.isnan(row['regressor_rho'])  # batches of 2 offspring: no rank correlation to speak of
+    assert 0 <= row['confidence'] <= 1 and 0 <= row['diffusion_rank'] <= 1
+    assert row['best'] == pytest.approx(run.summaries[-1].best_fitness)
+    from pgde_generator.generator import GuidanceConfig
+    other = OffspringGenerator(GuidanceConfig(regressor_steps=3), weights=str(weights))  # not the run's regressor
+    with pytest.raises(ValueError, match='not the run.s regressor'):
+        guidance_check.check_run(bag, other)
+    assert guidance_check.main([str(out), '--weights', str(weights), '--json']) == 0
+    rows = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert {(r['method'], r['seed']) for r in rows} == {('pgde', 0), ('pgde', 1)}
 
 
 def test_run_specs_dedupe_sweeps_and_filters():
