@@ -60,6 +60,10 @@ class GuidanceConfig:
     (the batch is repeated up to this), and the net size.  eval_draws: (t, eps)
     draws per body for the reported loss.  max_rounds: sampling rounds before a
     request that cannot find ``count`` new bodies fails.
+    regressor_batches: how many of the latest evaluated batches the regressor trains on after
+    each new batch, each with its own within-batch rank targets (eq. 1).  1 is the paper's
+    reading (the latest batch; earlier ones live on only in the parameters); more keeps older
+    batches in the loss, so that the regressor does not forget them.
     """
 
     lam: float = 30.0
@@ -73,6 +77,7 @@ class GuidanceConfig:
     regressor_blocks: int = 2
     eval_draws: int = 8
     max_rounds: int = 8
+    regressor_batches: int = 1
 
     def __post_init__(self):
         if not (math.isfinite(self.lam) and self.lam >= 0):
@@ -85,6 +90,8 @@ class GuidanceConfig:
             raise ValueError(f'eps must be in (0, 0.5), got {self.eps}')
         if self.regressor_steps < 0 or self.regressor_min_batch < 1 or self.max_rounds < 1:
             raise ValueError('regressor_steps >= 0, regressor_min_batch >= 1 and max_rounds >= 1 are required')
+        if self.regressor_batches < 1:
+            raise ValueError(f'regressor_batches must be >= 1, got {self.regressor_batches}')
 
 
 @dataclass
@@ -197,8 +204,9 @@ class OffspringGenerator:
             return reg, cache.losses[known - 1]
         del cache.keys[known:], cache.snapshots[known:], cache.losses[known:]  # a different branch
         for i in range(known, len(batches)):
-            bodies, fitness = batches[i]
-            y = preference_targets(fitness, label_mode, top_fraction)
+            window = batches[max(0, i + 1 - cfg.regressor_batches):i + 1]   # each with its own targets (eq. 1)
+            bodies = [b for batch, _ in window for b in batch]
+            y = np.concatenate([preference_targets(f, label_mode, top_fraction) for _, f in window])
             gen = torch.Generator().manual_seed(derive_seed('regressor', regressor_seed, i))
             loss = train_regressor(reg, self.prior.schedule, encode(bodies), y, gen, cfg.regressor_steps,
                                    cfg.regressor_lr, cfg.regressor_min_batch, cfg.eval_draws)

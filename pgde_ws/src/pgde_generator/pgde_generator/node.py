@@ -32,6 +32,8 @@ PARAMETERS = {
     'rho': (_CFG['rho'], 'floor of the confidence scaling, lambda_t = lambda * max(rho, conf) (eq. 8)'),
     't_thresh': (_CFG['t_thresh'], 'guidance acts only at reverse diffusion steps t <= t_thresh'),
     'eps': (_CFG['eps'], 's_phi is clipped to [eps, 1 - eps] before the entropy of conf (eq. 6)'),
+    'regressor_batches': (_CFG['regressor_batches'], 'the regressor trains on this many latest evaluated batches, '
+                          'each with its own rank targets (1: the latest only, the paper\'s reading)'),
 }
 
 
@@ -79,7 +81,8 @@ class GeneratorNode(Node):
         values = {name: self.declare_parameter(name, default, ParameterDescriptor(description=text)).value
                   for name, (default, text) in PARAMETERS.items()}
         config = GuidanceConfig(lam=float(values['lambda']), rho=float(values['rho']),
-                                t_thresh=int(values['t_thresh']), eps=float(values['eps']))
+                                t_thresh=int(values['t_thresh']), eps=float(values['eps']),
+                                regressor_batches=int(values['regressor_batches']))
         self.generator = OffspringGenerator(config, weights=values['weights'] or None)
         self.srv = self.create_service(GenerateOffspring, 'generate_offspring', self._on_request)
         self.get_logger().info(f'serving {self.srv.srv_name} with prior {self.generator.prior.path}; {config}')

@@ -73,6 +73,32 @@ def test_regressor_state_carries_over_between_generations(tiny_weights):
     assert as_tuple(only_latest) == as_tuple(fresh_c)
 
 
+def test_regressor_batches_keeps_older_batches_in_the_loss(tiny_weights):
+    from dataclasses import replace
+    from pgde_generator.diffusion import encode
+    from pgde_generator.preference import soft_targets
+    hist = [batch(0), batch(1), batch(2)]
+    latest = OffspringGenerator(FAST, weights=tiny_weights)
+    memory = OffspringGenerator(replace(FAST, regressor_batches=3), weights=tiny_weights)
+    # The first batch has nothing before it: both train on it alone, identically.
+    a, b = (g.regressor_for('r', 3, hist[:1], 'soft', 0.5) for g in (latest, memory))
+    assert a[1] == b[1]
+    (reg_l, _), (reg_m, _) = (g.regressor_for('r', 3, hist, 'soft', 0.5) for g in (latest, memory))
+    # Trained on all three batches, the memory regressor fits batch 0's ranks better than the one that
+    # saw batch 0 only in its first generation (the same 10 Adam steps per batch in both).
+    import torch
+    x0, y0 = encode(hist[0][0]), torch.as_tensor(soft_targets(hist[0][1]), dtype=torch.float32)
+    t = torch.zeros(len(y0), dtype=torch.long)
+    with torch.no_grad():
+        err_l, err_m = (float(((reg(x0, t) - y0) ** 2).mean()) for reg in (reg_l, reg_m))
+    assert err_m < err_l
+    # The state after n batches is still a function of those n batches (replayed from the cache or fresh).
+    fresh = OffspringGenerator(replace(FAST, regressor_batches=3), weights=tiny_weights)
+    assert fresh.generate(**request(history=hist)).preference == memory.generate(**request(history=hist)).preference
+    with pytest.raises(ValueError, match='regressor_batches'):
+        GuidanceConfig(regressor_batches=0)
+
+
 def test_lru_cache_is_capped(tiny_weights):
     gen = OffspringGenerator(FAST, weights=tiny_weights, max_runs=2)
     for run in ('r1', 'r2', 'r3'):
