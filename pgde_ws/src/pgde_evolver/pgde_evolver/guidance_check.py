@@ -9,11 +9,10 @@ generations g >= 1:
   batches of generations 0..g-1, ranks the bodies of generation g before they are evaluated:
   Spearman of s_phi(x_0, t=0) against their fitness (mean over generations).  About 0 means the
   guidance pushes in no useful direction, whatever its strength.
-* ``confidence``: the mean confidence (eq. 6) the generator reported while sampling (what scales
-  lambda_t, eq. 8).
 * ``diffusion_rank`` / ``mutation_rank``: the mean within-generation rank (0 worst .. 1 best)
   of the offspring each operator made: which operator's bodies are better.
-* ``new_best``: how many times each operator produced a body better than the population's best.
+
+(The bench report's diagnostics table has the rest: mean confidence, new bests by operator.)
 
 The regressor is rebuilt with the generator's own code, from the run's seed and recorded batches
 (the generator is deterministic given its inputs); its training loss is checked against the one the
@@ -35,31 +34,28 @@ from .bag import read_run
 
 
 def _spearman(a, b) -> float:
-    ra, rb = (np.argsort(np.argsort(v, kind='stable')).astype(float) for v in (a, b))
+    """Rank correlation, ties sharing their mean rank (the ranks of eq. 1)."""
+    from pgde_generator.preference import soft_targets
+    ra, rb = soft_targets(a), soft_targets(b)
     if ra.std() == 0 or rb.std() == 0:
         return math.nan
     return float(np.corrcoef(ra, rb)[0, 1])
 
 
-def _within_ranks(fitness) -> np.ndarray:
-    f = np.asarray(fitness, float)
-    return np.argsort(np.argsort(f, kind='stable')) / max(1, len(f) - 1)
-
-
 def check_run(path, generator) -> dict | None:
-    """The figures above for one bag, or None when its method makes no diffusion offspring."""
+    """The figures above for one bag, or None when its method makes no diffusion offspring or the run
+    has not used its budget yet."""
     import torch
     from pgde_generator.diffusion import encode
+    from pgde_generator.preference import soft_targets
 
     run = read_run(path)
     config = run.config()
     s = config.settings
-    if not s.diffusion:
+    if not s.diffusion or not run.summaries or run.summaries[-1].evaluations_used < config.budget:
         return None
-    history, rhos, confidences = [], [], []
+    history, rhos = [], []
     ranks = {'diffusion': [], 'mutation': []}
-    new_best = {'diffusion': 0, 'mutation': 0}
-    best = -math.inf
     for summary in run.summaries:
         ok = [r for r in summary.offspring if r.ok]
         fitness = np.array([r.fitness for r in ok])
@@ -75,25 +71,18 @@ def check_run(path, generator) -> dict | None:
                 with torch.no_grad():
                     pred = reg(encode([r.candidate.body for r in ok]), torch.zeros(len(ok), dtype=torch.long))
                 rhos.append(_spearman(pred.numpy(), fitness))
-            if math.isfinite(report.get('mean_confidence', math.nan)):
-                confidences.append(report['mean_confidence'])
-            for r, rank in zip(ok, _within_ranks(fitness)):
-                origin = 'diffusion' if r.candidate.origin == 'diffusion' else 'mutation'
-                ranks[origin].append(rank)
-                new_best[origin] += r.fitness > best
+            for r, rank in zip(ok, soft_targets(fitness)):  # eq. 1: 0 worst .. 1 best
+                ranks['diffusion' if r.candidate.origin == 'diffusion' else 'mutation'].append(rank)
         if ok:
             history.append((np.stack([r.candidate.body for r in ok]).astype(np.uint8), fitness))
-        best = max(best, summary.best_fitness)
     finite = [r for r in rhos if math.isfinite(r)]
     return {
         'method': config.method, 'task': config.task.split('/')[-1], 'seed': config.seed,
         'best': float(run.summaries[-1].best_fitness) if run.summaries else math.nan,
         'regressor_rho': float(np.mean(finite)) if finite else math.nan,
-        'confidence': float(np.mean(confidences)) if confidences else math.nan,
         'diffusion_rank': float(np.mean(ranks['diffusion'])) if ranks['diffusion'] else math.nan,
         'mutation_rank': float(np.mean(ranks['mutation'])) if ranks['mutation'] else math.nan,
         'n_diffusion': len(ranks['diffusion']), 'n_mutation': len(ranks['mutation']),
-        'new_best_diffusion': new_best['diffusion'], 'new_best_mutation': new_best['mutation'],
     }
 
 
@@ -104,8 +93,7 @@ def _bags(paths) -> list:
     return [p for p in found if '.resume' not in p.name]
 
 
-COLUMNS = ('best', 'regressor_rho', 'confidence', 'diffusion_rank', 'mutation_rank',
-           'new_best_diffusion', 'new_best_mutation')
+COLUMNS = ('best', 'regressor_rho', 'diffusion_rank', 'mutation_rank')
 
 
 def main(argv=None) -> int:

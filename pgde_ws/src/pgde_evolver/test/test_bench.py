@@ -206,7 +206,7 @@ def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
     assert row['n_diffusion'] == sum(r.candidate.origin == 'diffusion' for r in later) > 0
     assert row['n_diffusion'] + row['n_mutation'] == len(later)
     assert math.isnan(row['regressor_rho'])  # batches of 2 offspring: no rank correlation to speak of
-    assert 0 <= row['confidence'] <= 1 and 0 <= row['diffusion_rank'] <= 1
+    assert 0 <= row['diffusion_rank'] <= 1
     assert row['best'] == pytest.approx(run.summaries[-1].best_fitness)
     from pgde_generator.generator import GuidanceConfig
     other = OffspringGenerator(GuidanceConfig(regressor_steps=3), weights=str(weights))  # not the run's regressor
