@@ -181,15 +181,18 @@ def test_generator_settings_are_checked_recorded_and_guard_resume(tiny, capsys, 
 
     work = tmp_path / 'out'
     argv = ['--preset', preset, '--out', work, '--weights', weights, '--methods', 'pgde', '--seeds', '0']
-    code, lines = run_main(capsys, *argv, '--generator', 'lam=0')
+    code, lines = run_main(capsys, *argv, '--generator', 'regressor_steps=5')
     assert code == 0
     bag = work / 'Walker-v0' / 'pgde' / 'seed0.mcap'
-    assert json.loads(read_run(bag).versions[bench.GENERATOR_VERSION_KEY]) == {'lam': 0.0}
-    assert 'generator settings: lam=0.0' in (work / 'report' / 'tables.md').read_text()
+    assert json.loads(read_run(bag).versions[bench.GENERATOR_VERSION_KEY]) == {'regressor_steps': 5}
+    assert 'generator settings: regressor_steps=5' in (work / 'report' / 'tables.md').read_text()
     before = bag.read_bytes()
-    code, lines = run_main(capsys, *argv)  # the default lambda: not the run in the bag
-    assert 'recorded with other generator settings ({"lam": 0.0} in the bag, {} now)' in '\n'.join(lines)
+    code, lines = run_main(capsys, *argv)  # the default settings: not the run in the bag
+    assert 'recorded with other generator settings ({"regressor_steps": 5} in the bag, {} now)' in '\n'.join(lines)
     assert bag.read_bytes() == before
+    # guidance_check rebuilds that run's regressor with the recorded settings (its loss check passes)
+    from pgde_evolver import guidance_check
+    assert guidance_check.check_run(bag, guidance_check.Generators(str(weights)))['seed'] == 0
 
 
 def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
@@ -197,21 +200,21 @@ def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
     from pgde_generator.generator import OffspringGenerator
     preset, out, weights = tiny
     run_main(capsys, '--preset', preset, '--out', out, '--weights', weights)  # finished already if run in order
-    generator = OffspringGenerator(weights=str(weights))
-    assert guidance_check.check_run(out / 'Walker-v0' / 'ga' / 'seed0.mcap', generator) is None  # no diffusion
+    generators = guidance_check.Generators(str(weights))
+    assert guidance_check.check_run(out / 'Walker-v0' / 'ga' / 'seed0.mcap', generators) is None  # no diffusion
     bag = out / 'Walker-v0' / 'pgde' / 'seed0.mcap'
-    row = guidance_check.check_run(bag, generator)
+    row = guidance_check.check_run(bag, generators)
     run = read_run(bag)
     later = [r for s in run.summaries[1:] for r in s.offspring if r.ok]
     assert row['n_diffusion'] == sum(r.candidate.origin == 'diffusion' for r in later) > 0
     assert row['n_diffusion'] + row['n_mutation'] == len(later)
-    assert math.isnan(row['regressor_rho'])  # batches of 2 offspring: no rank correlation to speak of
+    assert math.isnan(row['regressor_rho']) and math.isnan(row['regressor_rho_mutation'])  # batches of 2
     assert 0 <= row['diffusion_rank'] <= 1
     assert row['best'] == pytest.approx(run.summaries[-1].best_fitness)
     from pgde_generator.generator import GuidanceConfig
     other = OffspringGenerator(GuidanceConfig(regressor_steps=3), weights=str(weights))  # not the run's regressor
     with pytest.raises(ValueError, match='not the run.s regressor'):
-        guidance_check.check_run(bag, other)
+        guidance_check.check_run(bag, lambda settings: other)
     assert guidance_check.main([str(out), '--weights', str(weights), '--json']) == 0
     rows = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert {(r['method'], r['seed']) for r in rows} == {('pgde', 0), ('pgde', 1)}
