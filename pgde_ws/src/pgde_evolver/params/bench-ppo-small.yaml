@@ -21,3 +21,9 @@ workers: 2
 comparison:
   tasks: [Pusher-v0]
   methods: [ga, cdmeo, pgde]
+# The generator's settings for every diffusion run (PGDE, CDMEO and the ablations alike): chosen on
+# the tuning seeds 100-104 (docs/bench.md, "Making PGDE work"): PGDE 5.96(0.87) there against
+# 4.76(0.78) at the code's defaults (lambda 30, the latest batch only).
+generator:
+  lam: 150.0                     # base guidance scale (eq. 8); PGDE's confidence sits at rho's floor
+  regressor_batches: 3           # the regressor trains on the latest 3 batches, each ranked within itself (eq. 1)
