@@ -145,7 +145,8 @@ class RemoteEvaluations:
                 raise RuntimeError(f'ROS evaluators: {payload}')
 
 
-def _generator(weights: Optional[str], settings: dict):
+def generator_for(weights: Optional[str], settings: dict):
+    """This process's OffspringGenerator for a prior and generator settings (built once, then reused)."""
     key = (weights, json.dumps(settings))
     if key not in _GENERATOR:
         import torch
@@ -182,7 +183,7 @@ def run_one(job: dict) -> dict:
             evaluate = make_evaluate_batch(config.task, evaluator.get('mode', 'ppo'), evaluator.get('steps'))
             used = f'{evaluator.get("mode")} {evaluator.get("steps")} steps'
         settings = job.get('generator') or {}
-        generate = _generator(job.get('weights'), settings).generate if config.settings.diffusion else None
+        generate = generator_for(job.get('weights'), settings).generate if config.settings.diffusion else None
         versions = {'bench_evaluator': used, 'bench_preset': str(job.get('preset', '')),
                     GENERATOR_VERSION_KEY: json.dumps(settings)}
         bag.parent.mkdir(parents=True, exist_ok=True)

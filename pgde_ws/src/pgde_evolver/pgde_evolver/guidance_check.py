@@ -25,6 +25,7 @@ given its inputs); its training loss is checked against the one the run recorded
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import sys
@@ -33,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from .bag import read_run
-from .bench import GENERATOR_VERSION_KEY
+from .bench import GENERATOR_VERSION_KEY, generator_for
 
 
 def _spearman(a, b) -> float:
@@ -52,22 +53,10 @@ def _mean(values) -> float:
     return float(np.mean(values)) if values else math.nan
 
 
-class Generators:
-    """One OffspringGenerator per generator-settings string of the bags (as the bench built them)."""
-
-    def __init__(self, weights=None):
-        self.weights, self._built = weights, {}
-
-    def __call__(self, settings: str):
-        if settings not in self._built:
-            from pgde_generator.generator import GuidanceConfig, OffspringGenerator
-            self._built[settings] = OffspringGenerator(GuidanceConfig(**json.loads(settings)), weights=self.weights)
-        return self._built[settings]
-
-
 def check_run(path, generators) -> dict | None:
-    """The figures above for one bag (``generators``: settings string -> OffspringGenerator), or None when
-    its method makes no diffusion offspring or the run has not used its budget yet."""
+    """The figures above for one bag (``generators``: generator settings -> OffspringGenerator, as
+    :func:`bench.generator_for` with the runs' prior), or None when its method makes no diffusion
+    offspring or the run has not used its budget yet."""
     import torch
     from pgde_generator.diffusion import encode
     from pgde_generator.preference import soft_targets
@@ -77,7 +66,8 @@ def check_run(path, generators) -> dict | None:
     s = config.settings
     if not s.diffusion or not run.summaries or run.summaries[-1].evaluations_used < config.budget:
         return None
-    generator = generators(run.versions.get(GENERATOR_VERSION_KEY, '{}'))
+    settings = run.versions.get(GENERATOR_VERSION_KEY, '{}')
+    generator = generators(json.loads(settings))
     history, rho_all, rho_mutation = [], [], []
     ranks = {'diffusion': [], 'mutation': []}
     for summary in run.summaries:
@@ -100,7 +90,7 @@ def check_run(path, generators) -> dict | None:
         if ok:
             history.append((np.stack([r.candidate.body for r in ok]).astype(np.uint8), fitness))
     return {
-        'method': config.method, 'task': config.task.split('/')[-1], 'seed': config.seed,
+        'method': config.method, 'task': config.task.split('/')[-1], 'seed': config.seed, 'generator': settings,
         'best': float(run.summaries[-1].best_fitness),
         'regressor_rho': _mean(rho_all), 'regressor_rho_mutation': _mean(rho_mutation),
         'diffusion_rank': _mean(ranks['diffusion']), 'mutation_rank': _mean(ranks['mutation']),
@@ -124,20 +114,21 @@ def main(argv=None) -> int:
     p.add_argument('--weights', default=None, help='the prior the runs used (default: the shipped prior.pt)')
     p.add_argument('--json', action='store_true', help='print every run\'s figures as one JSON list, last line')
     args = p.parse_args(argv)
-    import torch
-    torch.set_num_threads(1)  # as a bench worker: the regressor's training is then the run's, bit for bit
-    generators = Generators(args.weights)
+    # The bench's own generators (one torch thread, as in a bench worker: the run's regressor bit for bit).
+    generators = functools.partial(generator_for, args.weights)
     rows = [r for r in (check_run(b, generators) for b in _bags(args.paths)) if r is not None]
     if not rows:
         print('guidance_check: no finished run with diffusion offspring in ' + ' '.join(args.paths), file=sys.stderr)
         return 2
-    print(f'{"task":<22}{"method":<18}{"seed":>5}' + ''.join(f'{c:>24}' for c in COLUMNS))
-    groups = {}
+    print(f'{"task":<22}{"method":<18}{"seed":>5}' + ''.join(f'{c:>24}' for c in COLUMNS) + '  generator settings')
+    groups = {}  # runs of one task and method with other generator settings are other groups
     for r in rows:
-        groups.setdefault((r['task'], r['method']), []).append(r)
-        print(f'{r["task"]:<22}{r["method"]:<18}{r["seed"]:>5}' + ''.join(f'{r[c]:>24.3f}' for c in COLUMNS))
-    for (task, method), rs in sorted(groups.items()):
-        print(f'{task:<22}{method:<18}{"mean":>5}' + ''.join(f'{_mean([r[c] for r in rs]):>24.3f}' for c in COLUMNS))
+        groups.setdefault((r['task'], r['method'], r['generator']), []).append(r)
+        print(f'{r["task"]:<22}{r["method"]:<18}{r["seed"]:>5}' + ''.join(f'{r[c]:>24.3f}' for c in COLUMNS)
+              + f'  {r["generator"]}')
+    for (task, method, settings), rs in sorted(groups.items()):
+        print(f'{task:<22}{method:<18}{"mean":>5}' + ''.join(f'{_mean([r[c] for r in rs]):>24.3f}' for c in COLUMNS)
+              + f'  {settings}')
     if args.json:
         print(json.dumps(rows))
     return 0

@@ -2,6 +2,7 @@
 budget, an untrained prior) gives the tables, valid PNGs and the JSON line; a second run starts
 nothing; a truncated bag is resumed to the same result; presets expand to valid runs."""
 
+import functools
 import json
 import math
 import re
@@ -192,7 +193,8 @@ def test_generator_settings_are_checked_recorded_and_guard_resume(tiny, capsys, 
     assert bag.read_bytes() == before
     # guidance_check rebuilds that run's regressor with the recorded settings (its loss check passes)
     from pgde_evolver import guidance_check
-    assert guidance_check.check_run(bag, guidance_check.Generators(str(weights)))['seed'] == 0
+    row = guidance_check.check_run(bag, functools.partial(bench.generator_for, str(weights)))
+    assert (row['seed'], row['generator']) == (0, '{"regressor_steps": 5}')
 
 
 def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
@@ -200,7 +202,7 @@ def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
     from pgde_generator.generator import OffspringGenerator
     preset, out, weights = tiny
     run_main(capsys, '--preset', preset, '--out', out, '--weights', weights)  # finished already if run in order
-    generators = guidance_check.Generators(str(weights))
+    generators = functools.partial(bench.generator_for, str(weights))
     assert guidance_check.check_run(out / 'Walker-v0' / 'ga' / 'seed0.mcap', generators) is None  # no diffusion
     bag = out / 'Walker-v0' / 'pgde' / 'seed0.mcap'
     row = guidance_check.check_run(bag, generators)
