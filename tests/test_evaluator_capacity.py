@@ -117,3 +117,20 @@ def test_a_dead_worker_fails_its_goal_only_and_is_replaced(ros_node, processes):
     waiter.join(WAIT_S)
     assert not outcome['ev'].ok and 'worker process died' in outcome['ev'].error, outcome['ev']
     assert send(short, 1000).ok, 'the node goes on serving, with a fresh worker'
+
+
+def test_waiting_for_evaluators_lets_discovery_settle():
+    """Discovery finds servers one by one: with settle_s the pool waits until none new has come up."""
+    def scripted_pool(seen):
+        pool = EvaluatorPool(None, 'pgde/Walker-v0', STEPS, log=print)
+        calls = iter(seen)
+        pool.discover = lambda: next(calls, seen[-1])
+        return pool
+
+    # nothing, then 'a' alone for 3 polls (about 0.3 s), then 'a' and 'b' from there on
+    seen = [[], [], ['a'], ['a'], ['a'], ['a', 'b']]
+    assert scripted_pool(seen).wait_for_evaluators(10.0) == ['a']
+    t0 = time.monotonic()
+    assert scripted_pool(seen).wait_for_evaluators(10.0, settle_s=1.0) == ['a', 'b']
+    assert time.monotonic() - t0 >= 1.0
+    assert scripted_pool([[]]).wait_for_evaluators(0.3, settle_s=1.0) == []

@@ -19,8 +19,10 @@ imports no rclpy and no torch (PPO and sb3 are imported only when asked for).
 
 from __future__ import annotations
 
+import hashlib
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable, Optional
 
 import numpy as np
@@ -28,6 +30,7 @@ import numpy as np
 from pgde_core import check_valid, sample_random_body
 
 from .episodes import CancelFn, SimClock, check_task, make_env, rollout, seed32
+from .terrain import terrain_dir
 
 EVALUATION_MODES = ('ppo', 'open_loop')
 DEFAULT_MODE = 'ppo'
@@ -42,6 +45,29 @@ MAX_STEPS = 100_000_000
 WARM_UP_STEPS = 512
 
 ProgressFn = Callable[[int, int, float], None]
+# Modules of this package that only measure or show the simulator: no fitness depends on them.
+# Everything else (sim, tasks, terrain, episodes, the controllers' fitting) is in the fingerprint.
+NOT_FITNESS_MODULES = ('bench_fidelity.py', 'bench_ppo.py', 'bench_sim.py', 'calibrate.py', 'evaluate.py',
+                       'fidelity.py', 'node.py', 'render.py')
+
+
+def simulator_fingerprint() -> str:
+    """'sha256:' and 16 hex digits over the sources and terrain files that make a fitness.
+
+    Two evaluations with the same fingerprint ran the same physics, tasks and controller fitting;
+    a bench records it in every bag so that a run is never resumed, or reported, across a change of
+    the simulator.  Conservative by construction: a module added to the package counts until it is
+    named in NOT_FITNESS_MODULES, and a comment changed in sim.py changes the fingerprint too.
+    """
+    package = Path(__file__).parent
+    files = [(f'pgde_evaluator/{p.relative_to(package).as_posix()}', p) for p in sorted(package.rglob('*.py'))
+             if p.relative_to(package).as_posix() not in NOT_FITNESS_MODULES]
+    files += [(f'terrain/{p.name}', p) for p in sorted(terrain_dir().glob('*.json'))]
+    digest = hashlib.sha256()
+    for name, path in files:
+        digest.update(name.encode() + b'\0' + path.read_bytes() + b'\0')
+    return 'sha256:' + digest.hexdigest()[:16]
+
 
 
 @dataclass(frozen=True)

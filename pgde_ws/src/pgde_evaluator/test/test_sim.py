@@ -1,5 +1,7 @@
 """Physics of the voxel simulator (pgde_evaluator.sim): contact, rigidity, actuation, stability."""
 
+import shutil
+
 import numpy as np
 import pytest
 
@@ -125,3 +127,17 @@ def test_ground_plane_grips_harder_than_voxel_terrain():
         return world.robot_pos()[:, 0].mean() - x0
     on_plane, on_voxels = slide(False), slide(True)
     assert 0 < on_plane < 0.5 * on_voxels, (on_plane, on_voxels)
+
+
+def test_simulator_fingerprint_follows_the_terrain_files(tmp_path, monkeypatch):
+    from pgde_evaluator import evaluation
+    from pgde_evaluator.terrain import terrain_dir
+    fingerprint = evaluation.simulator_fingerprint()
+    assert fingerprint == evaluation.simulator_fingerprint()  # reproducible
+    copy = tmp_path / 'terrain'
+    shutil.copytree(terrain_dir(), copy)
+    monkeypatch.setattr(evaluation, 'terrain_dir', lambda: copy)
+    assert evaluation.simulator_fingerprint() == fingerprint  # the same files elsewhere: the same simulator
+    walker = copy / 'Walker-v0.json'
+    walker.write_text(walker.read_text() + ' ')
+    assert evaluation.simulator_fingerprint() != fingerprint

@@ -33,13 +33,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import List, Optional, Sequence
 
-from .bench_presets import PRESETS, RunSpec, generator_settings, load_preset, run_config, run_specs
+from .bench_presets import (GENERATOR_VERSION_KEY, PRESETS, SIMULATOR_VERSION_KEY, RunSpec, generator_settings,
+                            load_preset, run_config, run_specs)
 from .config import METHODS, EvolutionConfig
 
 # Parameters that name a run rather than define it: a bag differing only in these is the same run.
 NAMING_PARAMETERS = ('run_id', 'record_dir')
-# The generator's settings (GuidanceConfig) of a run are recorded among its versions under this key.
-GENERATOR_VERSION_KEY = 'bench_generator'
+# What a run on ROS evaluators records there: the bench cannot see the evaluators' code.
+ROS_SIMULATOR = 'ROS evaluators (not fingerprinted)'
 BAG_NAME = re.compile(r'^seed(\d+)\.mcap$')
 
 
@@ -62,10 +63,17 @@ def _comparable(params: dict) -> dict:
     return {k: v for k, v in params.items() if k not in NAMING_PARAMETERS}
 
 
-def run_status(spec: RunSpec, config: EvolutionConfig, out: Path, generator: Optional[dict] = None):
+def local_simulator() -> str:
+    from pgde_evaluator.evaluation import simulator_fingerprint
+    return simulator_fingerprint()
+
+
+def run_status(spec: RunSpec, config: EvolutionConfig, out: Path, generator: Optional[dict] = None,
+               simulator: Optional[str] = None):
     """('done' | 'partial' | 'new', the most complete readable bag of the run or None, BagContents or None).
 
-    Raises ValueError when a bag of this run was recorded with other parameters or generator settings.
+    Raises ValueError when a bag of this run was recorded with other parameters or generator settings,
+    or (``simulator`` given) by another simulator than ``simulator``.
     """
     from .bag import BagError, read_run
     best = None
@@ -84,6 +92,10 @@ def run_status(spec: RunSpec, config: EvolutionConfig, out: Path, generator: Opt
         if config.settings.diffusion and recorded != json.dumps(generator or {}):
             raise ValueError(f'{path} was recorded with other generator settings ({recorded} in the bag, '
                              f'{json.dumps(generator or {})} now); delete it or use another --out')
+        recorded = contents.versions.get(SIMULATOR_VERSION_KEY, 'no fingerprint (recorded before they were)')
+        if simulator is not None and recorded != simulator:
+            raise ValueError(f'{path} was evaluated by another simulator ({recorded} in the bag, {simulator} now); '
+                             'delete it or use another --out')
         used = contents.summaries[-1].evaluations_used if contents.summaries else 0
         if best is None or used >= best[2]:
             best = (path, contents, used)
@@ -168,6 +180,8 @@ def run_one(job: dict) -> dict:
     bag = spec.bag_path(out)
     info = dict(spec=spec, resumed=False, error='', best=math.nan)
     try:
+        if job['simulator'] != (ROS_SIMULATOR if job.get('ros') else local_simulator()):
+            raise RuntimeError('the simulator changed since the bench started; run the bench again')
         resume, path, copy_from = None, bag, None
         if job.get('resume_from'):
             copy_from = Path(job['resume_from'])
@@ -185,7 +199,7 @@ def run_one(job: dict) -> dict:
         settings = job.get('generator') or {}
         generate = generator_for(job.get('weights'), settings).generate if config.settings.diffusion else None
         versions = {'bench_evaluator': used, 'bench_preset': str(job.get('preset', '')),
-                    GENERATOR_VERSION_KEY: json.dumps(settings)}
+                    GENERATOR_VERSION_KEY: json.dumps(settings), SIMULATOR_VERSION_KEY: job['simulator']}
         bag.parent.mkdir(parents=True, exist_ok=True)
         # The run's own progress lines (one per generation) go beside its bag, to follow a long run.
         with BagRecorder(path, copy_from=copy_from) as recorder, open(bag.with_suffix('.log'), 'a') as log:
@@ -220,13 +234,14 @@ class BenchPlan:
     errors: List[str] = field(default_factory=list)
 
 
-def plan(preset: dict, specs: Sequence[RunSpec], out: Path, weights: Optional[str]) -> BenchPlan:
+def plan(preset: dict, specs: Sequence[RunSpec], out: Path, weights: Optional[str], simulator: str) -> BenchPlan:
+    """What is left to run; ``simulator``: the fingerprint the runs will record (see run_status)."""
     result = BenchPlan(list(specs))
     generator = generator_settings(preset)
     for spec in specs:
         config = run_config(preset, spec, out)
         try:
-            status, path, _ = run_status(spec, config, out, generator)
+            status, path, _ = run_status(spec, config, out, generator, simulator)
         except ValueError as exc:
             result.errors.append(str(exc))
             continue
@@ -234,7 +249,7 @@ def plan(preset: dict, specs: Sequence[RunSpec], out: Path, weights: Optional[st
             result.done.append(spec)
             continue
         result.jobs.append(dict(spec=spec, config=config.to_dict(), out=str(out), evaluator=preset.get('evaluator', {}),
-                                weights=weights, generator=generator, preset=preset.get('source', ''),
+                                weights=weights, generator=generator, preset=preset.get('source', ''), simulator=simulator,
                                 resume_from=str(path) if status == 'partial' else None))
     return result
 
@@ -245,7 +260,7 @@ def run_bench(preset: dict, specs: Sequence[RunSpec], out: Path, workers: int, w
 
     ``ros``: a bench_ros.RosEvaluations; then every evaluation goes to the ROS evaluators it holds.
     """
-    todo = plan(preset, specs, out, weights)
+    todo = plan(preset, specs, out, weights, ROS_SIMULATOR if ros is not None else local_simulator())
     if ros is not None:
         for job in todo.jobs:
             job['ros'] = ros.channel(str(job['spec'].bag_path(out)))

@@ -18,6 +18,10 @@ from .config import METHODS, EvolutionConfig
 
 PRESETS = ('quick', 'standard', 'ppo-small', 'paper')
 TASK_PREFIX = 'pgde/'
+# A bench run records among its bag's versions its generator settings (GuidanceConfig, as JSON) under
+# this key, and the simulator that evaluated it (pgde_evaluator.evaluation.simulator_fingerprint) under that.
+GENERATOR_VERSION_KEY = 'bench_generator'
+SIMULATOR_VERSION_KEY = 'bench_simulator'
 
 
 def preset_path(name: str) -> Path:

@@ -33,7 +33,7 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from . import bench_stats
-from .bench_presets import run_config, short_task
+from .bench_presets import SIMULATOR_VERSION_KEY, run_config, short_task
 from .bench_stats import mean_std
 from .config import METHODS
 
@@ -65,6 +65,7 @@ class RunRecord:
     confidence: float = math.nan  # mean over generations of the generator's mean confidence (eq. 6)
     regressor_loss: float = math.nan  # mean over generations of the regressor's loss (eq. 4)
     generator_failures: int = 0
+    simulator: str = ''         # the simulator's fingerprint recorded in the bag ('' when none was)
 
     @property
     def complete(self) -> bool:
@@ -106,7 +107,8 @@ def record_of(bag: Path) -> Optional[RunRecord]:
                      failed=sum(not r.ok for r in results), init_best=float(s[0].best_fitness),
                      best_origin=s[-1].best.origin if s[-1].best is not None else '', new_best=new_best,
                      confidence=mean_of('mean_confidence'), regressor_loss=mean_of('regressor_loss'),
-                     generator_failures=sum(1 for x in reports if x.get('failed')))
+                     generator_failures=sum(1 for x in reports if x.get('failed')),
+                     simulator=contents.versions.get(SIMULATOR_VERSION_KEY, ''))
 
 
 def collect(out: Path, specs) -> Dict[tuple, RunRecord]:
@@ -459,6 +461,17 @@ def _generator_text(settings) -> str:
     return ', '.join(f'{k}={v}' for k, v in settings.items()) + ' (the rest GuidanceConfig\'s defaults)'
 
 
+def _simulator_text(records) -> str:
+    """The simulator(s) the finished runs were evaluated by; more than one is said loudly."""
+    counts = {}
+    for rec in records.values():
+        name = rec.simulator or 'not recorded'
+        counts[name] = counts.get(name, 0) + 1
+    if len(counts) <= 1:
+        return next(iter(counts), 'no finished run')
+    return 'MIXED, these runs do not compare: ' + ', '.join(f'{n} runs by {name}' for name, n in sorted(counts.items()))
+
+
 def _prior_text(weights) -> str:
     """Which generator prior the diffusion runs used: path, sha256 prefix, and its recipe's steps."""
     import hashlib
@@ -527,6 +540,7 @@ def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str 
           f'- evaluator: {evaluator.get("mode")} mode, {evaluator.get("steps")} env steps per evaluation',
           f'- generator prior: {_prior_text(weights)}',
           f'- generator settings: {_generator_text(preset.get("generator"))}',
+          f'- simulator (pgde_evaluator fingerprint): {_simulator_text(records)}',
           f'- wall time of this invocation: {_fmt_duration(wall_s) if math.isfinite(wall_s) else "(report only)"}; '
           f'sum of the runs\' own wall times: {_fmt_duration(run_wall)}',
           f'- finished runs: {len(records)} of {len(specs)}',

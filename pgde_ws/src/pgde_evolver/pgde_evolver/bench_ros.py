@@ -27,6 +27,9 @@ from .ros_clients import EvaluatorPool
 NODE_NAME = 'bench'
 NAMESPACE = '/pgde'
 CAPACITY_WAIT_S = 5.0     # after discovery, the longest wait for the evaluators' latched capacities
+# The bench sizes its runs once, by the evaluators up at its start: after the first one is found it
+# waits until no other has come up for this long.
+DISCOVERY_SETTLE_S = 3.0
 
 
 def runs_at_once(capacity: int, offspring_per_generation: int) -> int:
@@ -65,7 +68,7 @@ class RosEvaluations:
         try:
             self.pool = EvaluatorPool(self.node, task='', train_steps=0, feedback_timeout_s=self.feedback_timeout_s,
                                       log=self.node.get_logger().warning)
-            found = self.pool.wait_for_evaluators(self.discovery_wait_s)
+            found = self.pool.wait_for_evaluators(self.discovery_wait_s, DISCOVERY_SETTLE_S)
             if not found:
                 raise RuntimeError(f'no evaluator on the graph after {self.discovery_wait_s:.0f} s (start evaluator '
                                    'nodes with the preset\'s mode, in this ROS_DOMAIN_ID and discovery range)')

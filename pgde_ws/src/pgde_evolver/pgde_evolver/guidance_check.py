@@ -34,7 +34,8 @@ from pathlib import Path
 import numpy as np
 
 from .bag import read_run
-from .bench import GENERATOR_VERSION_KEY, generator_for
+from .bench import generator_for
+from .bench_presets import GENERATOR_VERSION_KEY
 
 
 def _spearman(a, b) -> float:

@@ -164,11 +164,16 @@ class EvaluatorPool:
                     return sum(e.capacity for e in up)
             time.sleep(0.05)
 
-    def wait_for_evaluators(self, timeout_s: float) -> List[str]:
+    def wait_for_evaluators(self, timeout_s: float, settle_s: float = 0.0) -> List[str]:
+        """The evaluators up, waiting up to ``timeout_s`` for the first one; then until no other has
+        come up for ``settle_s`` (discovery finds servers one by one, seconds apart on a busy machine)."""
         deadline = time.monotonic() + timeout_s
+        ready, changed = [], time.monotonic()
         while True:
-            ready = self.discover()
-            if ready or time.monotonic() >= deadline:
+            found, now = self.discover(), time.monotonic()
+            if set(found) != set(ready):
+                ready, changed = found, now
+            if (ready and now - changed >= settle_s) or now >= deadline:
                 return ready
             time.sleep(0.1)
 

@@ -197,6 +197,45 @@ def test_generator_settings_are_checked_recorded_and_guard_resume(tiny, capsys, 
     assert (row['seed'], row['generator']) == (0, '{"regressor_steps": 5}')
 
 
+def test_simulator_fingerprint_is_recorded_and_guards_resume(tiny, capsys, tmp_path, monkeypatch):
+    from pgde_evaluator.evaluation import simulator_fingerprint
+    preset, out, weights = tiny
+    work = tmp_path / 'out'
+    argv = ['--preset', preset, '--out', work, '--methods', 'ga', '--seeds', '0']
+    assert run_main(capsys, *argv)[0] == 0
+    bag = work / 'Walker-v0' / 'ga' / 'seed0.mcap'
+    fingerprint = read_run(bag).versions[bench.SIMULATOR_VERSION_KEY]
+    assert re.fullmatch(r'sha256:[0-9a-f]{16}', fingerprint) and fingerprint == simulator_fingerprint()
+    assert f'simulator (pgde_evaluator fingerprint): {fingerprint}' in (work / 'report' / 'tables.md').read_text()
+
+    before = bag.read_bytes()
+    monkeypatch.setattr(bench, 'local_simulator', lambda: 'sha256:0000000000000000')
+    code, lines = run_main(capsys, *argv)
+    assert f'evaluated by another simulator ({fingerprint} in the bag, sha256:0000000000000000 now)' in \
+        '\n'.join(lines)
+    assert bag.read_bytes() == before
+    monkeypatch.undo()
+
+    # A simulator changed under a running bench (sources rebuilt between its runs): the run refuses.
+    spec = bench_presets.run_specs(bench_presets.load_preset(str(preset)), methods=['ga'], seeds=[1])[0]
+    job = bench.plan(bench_presets.load_preset(str(preset)), [spec], tmp_path / 'other', None,
+                     'sha256:0000000000000000').jobs[0]
+    info = bench.run_one(job)
+    assert 'the simulator changed since the bench started' in info['error']
+    assert not spec.bag_path(tmp_path / 'other').exists()
+
+
+def test_report_says_when_runs_of_two_simulators_are_mixed():
+    def record(simulator):
+        return bench_report.RunRecord(best=1.0, curve=np.ones(2), generations=[0], p_m=[0.5], wall_s=1.0,
+                                      evaluations=2, budget=2, failed=0, simulator=simulator)
+    one = {('Walker-v0', 'ga', s): record('sha256:aaaa') for s in (0, 1)}
+    assert bench_report._simulator_text(one) == 'sha256:aaaa'
+    mixed = {**one, ('Walker-v0', 'ga', 2): record('')}
+    assert bench_report._simulator_text(mixed) == \
+        'MIXED, these runs do not compare: 1 runs by not recorded, 2 runs by sha256:aaaa'
+
+
 def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
     from pgde_evolver import guidance_check
     from pgde_generator.generator import OffspringGenerator
