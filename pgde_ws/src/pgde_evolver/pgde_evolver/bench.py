@@ -375,6 +375,10 @@ def main(argv=None) -> int:
         # or (--on-ros) no evaluator is on the graph
         print(f'bench: cannot start: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C: the runs' bags are closed or truncated, never lost
+        print('bench: interrupted; finished runs are kept, and the same command continues the others from '
+              'their bags', file=sys.stderr)
+        return 130
     wall = math.nan if args.report_only else time.monotonic() - t0
     from . import bench_report
     report_dir = Path(args.report_dir) if args.report_dir else out / 'report'

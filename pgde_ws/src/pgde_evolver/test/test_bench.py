@@ -5,8 +5,13 @@ nothing; a truncated bag is resumed to the same result; presets expand to valid 
 import functools
 import json
 import math
+import os
 import re
 import shutil
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -380,3 +385,38 @@ def test_table_columns_come_from_the_preset_even_for_runs_shared_by_two_tables()
     only_ga = bench_presets.run_specs(preset, methods=['ga'])
     assert bench_report._group_cells(preset, 'comparison', only_ga) == (['Walker-v0', 'Pusher-v0'], ['ga'])
     assert bench_report._group_cells(preset, 'ablation', only_ga) == ([], [])
+
+
+def test_ctrl_c_stops_the_bench_and_the_same_command_continues(tmp_path):
+    """SIGINT to the bench's process group (Ctrl-C in a terminal) mid-bench: exit 130 with a message,
+    finished runs kept, and the same command finishes the rest to the bags of an uninterrupted bench."""
+    preset = tmp_path / 'slow.yaml'
+    preset.write_text(TINY.replace('default: 8', 'default: 30').replace('workers: 2', 'workers: 1'))
+    argv = ['--preset', str(preset), '--methods', 'ga', 'cppn-neat', '--seeds', '0', '1']
+    out = tmp_path / 'interrupted'
+    proc = subprocess.Popen([sys.executable, '-u', '-m', 'pgde_evolver.bench', *argv, '--out', str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        line, deadline = '', time.monotonic() + 120
+        while '1/4 done' not in line and time.monotonic() < deadline:  # bounded: a line per finished run
+            line = proc.stdout.readline()
+            if not line and proc.poll() is not None:
+                break
+        assert '1/4 done' in line, line
+        os.killpg(proc.pid, signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(10)
+    assert proc.returncode == 130, (stdout, stderr)
+    assert 'bench: interrupted; finished runs are kept' in stderr
+    assert 'Traceback' not in stderr, stderr
+
+    assert bench.main(argv + ['--out', str(out)]) == 0
+    assert bench.main(argv + ['--out', str(tmp_path / 'whole')]) == 0
+    for method in ('ga', 'cppn-neat'):
+        for seed in (0, 1):
+            bags = [read_run(d / 'Walker-v0' / method / f'seed{seed}.mcap') for d in (out, tmp_path / 'whole')]
+            assert [[(r.candidate.id, r.fitness) for r in s.offspring] for s in bags[0].summaries] == \
+                [[(r.candidate.id, r.fitness) for r in s.offspring] for s in bags[1].summaries], (method, seed)
