@@ -31,6 +31,7 @@ SPACE = {
     'friction': (0.01, 0.3, True),
     'friction_per_speed': (0.03, 0.3, True),
     'point_radius': (0.025, 0.045, False),
+    'contact_restitution': (0.0, 1.0, False),
 }
 SUBSTEP_CHOICES = (3, 4)
 

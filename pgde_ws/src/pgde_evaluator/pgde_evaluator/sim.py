@@ -16,12 +16,15 @@ Model (what EvoGym computes, shared/calibration/README.md; measured against EvoG
 * a horizontal actuator drives its top and bottom edges, a vertical one its left and right edges:
   rest length = initial length x action (mean over the actuators sharing that edge), action in
   [0.6, 1.6];
-* a ground plane at y = 0 under every world, the robot colliding with itself.
+* a ground plane at y = 0 under every world;
+* the robot's contact with itself as EvoGym's point-in-voxel test: a point inside another of its
+  surface voxels is pushed out through the surface edge it came in by (:class:`SelfContact`).
 
 Route: every point mass is a pymunk ``Body`` (infinite moment: points do not spin) carrying a
 ``Circle`` for contacts; Chipmunk's C solver does the springs and contacts of each substep, numpy
-the travel limits after it (positions read and written with one batch call each); once per env step
-Python sets the actuated rest lengths and every point's friction, and reads all positions/velocities.
+the travel limits and the robot's self-contact after it (every body's position and velocity read with
+one batch call, written back with one when something moved); once per env step Python sets the
+actuated rest lengths and every point's friction, and reads all positions/velocities.
 
 Contacts: a point's circle has radius ``Physics.point_radius``; fixed terrain (and the
 robot-facing shape of a rigid object) is inset by that radius, and a soft object meets the robot
@@ -70,6 +73,10 @@ FLOOR_HALF_WIDTH = 1000.0   # EvoGym has a ground plane at y = 0 under every wor
 # ... with a contact of its own (not its voxels' drag): a stiff penalty force N and a friction of
 # 2 N tanh(0.2 N v), i.e. Coulomb friction 2 at any real sliding speed.
 FLOOR_FRICTION = 2.0
+# A point inside a voxel is within 0.1 of the mean of its corners (0.071 for a square, edges and diagonals
+# stay within +-25 %); one farther than this at the start of an env step cannot enter the voxel within the
+# step (a quarter voxel more: 8 m/s for 3 ms).  SelfContact tests only the nearer pairs.
+SELF_CONTACT_REACH = 0.125
 
 
 @dataclass(frozen=True)
@@ -82,15 +89,17 @@ class Physics:
     relax_time: float = 0.009       # s: a spring's gap closes with this time; EvoGym's rest-length reset gives ~9 ms
     friction: float = 0.05          # a point's friction coefficient at rest ...
     friction_per_speed: float = 0.1  # ... plus this times its speed (s per unit): EvoGym's contact drag is viscous
-    point_radius: float = 0.035     # contact radius of a point mass: 2r < 0.1, no point slips between two
+    point_radius: float = 0.035     # a point's contact radius on terrain and objects: 2r < 0.1
+    contact_restitution: float = 0.5  # normal velocity kept, reversed, by a point pushed out of its own body's voxel
 
 
 PHYSICS = Physics()
 
-# Collision categories: robot points hit terrain, each other, rigid objects and the surfaces of soft
-# objects; a rigid object has one shape for terrain (expanded by r) and one for points (inset by r); a
-# soft object's points hit terrain only, and the robot meets the object at segments along its surface
-# edges, inset by r, so that it touches the object's true surface (as EvoGym's point-in-voxel test).
+# Collision categories: robot points hit terrain, rigid objects and the surfaces of soft objects (not
+# each other: SelfContact); a rigid object has one shape for terrain (expanded by r) and one for points
+# (inset by r); a soft object's points hit terrain only, and the robot meets the object at segments along
+# its surface edges, inset by r, so that it touches the object's true surface (as EvoGym's point-in-voxel
+# test).
 CAT_TERRAIN, CAT_POINTS, CAT_RIGID_T, CAT_RIGID_P, CAT_OBJECT_POINTS, CAT_OBJECT_SURFACE = 1, 2, 4, 8, 16, 32
 # Collision types: the ground plane's contacts with mesh points get the plane's own friction.
 COLLIDE_FLOOR, COLLIDE_POINT = 1, 2
@@ -278,13 +287,12 @@ class EdgeLimits:
                 soft.sl, incidence, incidence.T.copy(), np.abs(incidence.T),
                 signed[:, ~moving] @ mesh.points[~moving] if not moving.all() else None,   # pinned ends' share
                 rest * (1 - limit), rest * (1 + limit), 0.5 * np.where(rigid, 1.0, LIMIT_CORRECTION)))
-        self._positions = BodyBatch(pymunk.batch.BodyFields.POSITION, 2)
 
-    def apply(self, space: pymunk.Space) -> None:
-        view = self._positions.read(space)
+    def apply(self, state: np.ndarray) -> bool:
+        """Move the points of ``state`` (rows x, y, vx, vy of every body, changed in place); True if any moved."""
         moved = False
         for rows, incidence, moves, touches, pinned_term, low, high, half_share in self.parts:
-            pos = view[rows]              # a view into the buffer: moves land in it
+            pos = state[rows, :2]         # a view: moves land in ``state``
             d = incidence @ pos
             if pinned_term is not None:
                 d += pinned_term
@@ -294,8 +302,113 @@ class EdgeLimits:
                 shared = np.maximum(touches @ (excess != 0.0), 1.0)
                 pos -= (moves @ (d * (half_share * excess / length)[:, None])) / shared[:, None]
                 moved = True
-        if moved:
-            self._positions.write(space)
+        return moved
+
+
+class SelfContact:
+    """EvoGym's self-contact of the robot, applied after every substep: a point inside one of the robot's
+    surface voxels that it is not a corner of is pushed out through the nearest of that voxel's surface
+    edges that one of the point's own edges crosses (the edge it came in by), and the edge's two ends
+    back by half as much each (the reaction shared as EvoGym shares it); the normal velocity between
+    the point and the edge is reversed, keeping ``restitution`` of it.
+
+    EvoGym's own contact is a stiff penalty spring with little damping (shared/calibration/README.md);
+    removing the whole depth in one substep and reflecting the velocity is that spring's effect over our
+    1-ms substep.  The (point, voxel) pairs that can meet within an env step are found at its start
+    (:meth:`prepare`: the point within ``SELF_CONTACT_REACH`` of the voxel's centre); each substep
+    tests only those, with two small matrix products, and one without any does nothing.
+    """
+
+    def __init__(self, soft: SoftBody, restitution: float):
+        mesh = soft.mesh
+        self.rows, self.restitution, self.corners = soft.sl, restitution, mesh.voxels    # corners clockwise
+        edge = np.stack([mesh.voxels, np.roll(mesh.voxels, -1, axis=1)], axis=-1)        # (V, 4, 2): k -> k+1
+        _, inverse, counts = np.unique(np.sort(edge, axis=-1).reshape(-1, 2), axis=0, return_inverse=True,
+                                       return_counts=True)
+        self.surface = (counts[inverse] == 1).reshape(-1, 4)     # an edge of one voxel only: outside
+        voxels = np.flatnonzero(self.surface.any(1))
+        points = np.unique(mesh.voxels[voxels])
+        pairs = np.array([(p, v) for v in voxels for p in points if p not in mesh.voxels[v]], dtype=np.int64)
+        self.pair_point, self.pair_voxel = pairs.reshape(-1, 2).T
+        n_points = len(mesh.points)
+        self._to_centre = np.zeros((len(pairs), n_points))      # positions -> point minus voxel centre
+        self._to_centre[np.arange(len(pairs)), self.pair_point] = 1.0
+        np.add.at(self._to_centre, (np.arange(len(pairs))[:, None], self.corners[self.pair_voxel]), -0.25)
+        self._n_points = n_points
+        # each point's neighbours along its voxels' edges (-1: none), for the edges a point came in by
+        around = [set() for _ in range(n_points)]
+        for corners in mesh.voxels.tolist():
+            for k, c in enumerate(corners):
+                around[c].update((corners[k - 1], corners[(k + 1) % 4]))
+        self.neighbours = np.full((n_points, max(map(len, around), default=0)), -1, dtype=np.int64)
+        for c, others in enumerate(around):
+            self.neighbours[c, :len(others)] = sorted(others)
+        self._candidates = np.zeros(0, dtype=np.int64)
+        self._edges = self._relative = None     # per env step with candidates: see prepare
+
+    def prepare(self, pos: np.ndarray) -> None:
+        """This env step's candidate pairs, from the robot's point positions ``pos`` (P, 2)."""
+        d = self._to_centre @ pos
+        self._candidates = np.flatnonzero(np.einsum('ij,ij->i', d, d) < SELF_CONTACT_REACH ** 2)
+        n = len(self._candidates)
+        if not n:
+            return
+        # rows 4i + k: edge k of candidate i's voxel, and its point relative to that edge's start
+        start = self.corners[self.pair_voxel[self._candidates]]
+        rows, first = np.arange(4 * n), start.ravel()
+        self._edges = np.zeros((4 * n, self._n_points))
+        self._edges[rows, np.roll(start, -1, axis=1).ravel()] = 1.0
+        self._edges[rows, first] = -1.0
+        self._relative = np.zeros((4 * n, self._n_points))
+        self._relative[rows, np.repeat(self.pair_point[self._candidates], 4)] = 1.0
+        self._relative[rows, first] = -1.0
+
+    def apply(self, state: np.ndarray) -> bool:
+        """Push out the points of ``state`` (changed in place) that are inside a voxel; True if any was."""
+        n = len(self._candidates)
+        if not n:
+            return False
+        pos, vel = state[self.rows, :2], state[self.rows, 2:]
+        e, rel = self._edges @ pos, self._relative @ pos
+        inwards = (e[:, 1] * rel[:, 0] - e[:, 0] * rel[:, 1]).reshape(n, 4)   # depth x length: > 0 inside
+        hit = np.flatnonzero((inwards > 0).all(1))
+        if not len(hit):
+            return False
+        e = e.reshape(n, 4, 2)[hit]
+        length = np.sqrt(np.einsum('nkj,nkj->nk', e, e))
+        voxel = self.pair_voxel[self._candidates[hit]]
+        p = self.pair_point[self._candidates[hit]]
+        entered = self.surface[voxel] & self._crossed(pos, p, voxel, e)
+        depth = np.where(entered, inwards[hit] / length, np.inf)
+        k = depth.argmin(1)
+        i = np.arange(len(hit))
+        out = np.isfinite(depth[i, k])                          # a surface edge it came in by
+        i, k, voxel, p = i[out], k[out], voxel[out], p[out]
+        d = depth[i, k]
+        normal = np.stack([-e[i, k, 1], e[i, k, 0]], 1) / length[i, k][:, None]   # outwards
+        ea, eb = self.corners[voxel, k], self.corners[voxel, (k + 1) % 4]
+        v_in = np.einsum('nj,nj->n', vel[p] - 0.5 * (vel[ea] + vel[eb]), normal)
+        shove = (np.minimum(v_in, 0.0) * -(1.0 + self.restitution))[:, None] * normal
+        for rows, share in ((p, 2.0 / 3.0), (ea, -1.0 / 3.0), (eb, -1.0 / 3.0)):  # unit masses: 2/3 to
+            np.add.at(pos, rows, share * d[:, None] * normal)                        # the point, 1/3 to each
+            np.add.at(vel, rows, share * shove)                                      # end of the edge
+        return True
+
+    def _crossed(self, pos, p, voxel, e):
+        """(h, 4) bool: which of each voxel's edges (starts at its corners, vectors ``e``) one of the
+        point's own edges crosses, as EvoGym picks the edges to push out through: those a point came in
+        by, never the far side of the voxel (that pushed a point right through it and tore edges)."""
+        q = self.neighbours[p]                                  # (h, m): the point's own edges p -> q
+        a = pos[self.corners[voxel]]                            # (h, 4, 2)
+        pq = pos[q] - pos[p][:, None, :]                        # (h, m, 2)
+
+        def side(u, v):                                         # cross products, broadcast
+            return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+        # q beyond edge k's line (p is inside all four), and edge k's ends on both sides of p -> q
+        beyond = side(e[:, None], pos[q][:, :, None] - a[:, None]) > 0                       # (h, m, 4)
+        rel_a = a[:, None] - pos[p][:, None, None]                                           # (h, 1, 4, 2)
+        ends = side(pq[:, :, None], rel_a) * side(pq[:, :, None], rel_a + e[:, None]) < 0     # (h, m, 4)
+        return ((beyond & ends) & (q >= 0)[:, :, None]).any(1)
 
 
 class World:
@@ -321,7 +434,6 @@ class World:
         self._n_dyn = 0
         self._bodies = []                 # dynamic bodies, in state-array order
         self._friction_rows, self._friction_shapes = [], []    # moving mesh points: state row, Chipmunk shape
-        self._group = 0
 
         r = physics.point_radius
         floor = (-FLOOR_HALF_WIDTH, -1.0, FLOOR_HALF_WIDTH, 0.0)
@@ -341,6 +453,7 @@ class World:
         self._act_rest = mesh.rest[mesh.act_springs]
         self._act_matrix = mesh.act_matrix
         self._limits = EdgeLimits([self.robot, *self.objects])
+        self._self_contact = SelfContact(self.robot, physics.contact_restitution)
         self._friction_rows = np.array(self._friction_rows, dtype=np.int64)
 
         self._state_batch = BodyBatch(pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY, 4)
@@ -366,14 +479,11 @@ class World:
         return shape
 
     def _add_mesh(self, mesh: Mesh, pinned, robot: bool = False) -> SoftBody:
-        """The mesh's points and springs.  The robot collides with itself (EvoGym does): only points
-        joined by a spring, or starting within contact distance of each other (two voxels touching
-        diagonally), are kept from colliding; travel limits are :class:`EdgeLimits`.  A soft object's
-        points share one Chipmunk group (no self-collision) and it gets surface segments."""
+        """The mesh's points and springs.  Points do not collide with points: the robot's contact with
+        itself is :class:`SelfContact` (EvoGym's point-in-voxel test), travel limits are
+        :class:`EdgeLimits`; a soft object gets surface segments for the robot to touch."""
         space, physics = self.space, self.physics
-        self._group += 1
-        group = 0 if robot else self._group
-        category, mask = ((CAT_POINTS, CAT_TERRAIN | CAT_POINTS | CAT_RIGID_P | CAT_OBJECT_SURFACE) if robot
+        category, mask = ((CAT_POINTS, CAT_TERRAIN | CAT_RIGID_P | CAT_OBJECT_SURFACE) if robot
                           else (CAT_OBJECT_POINTS, CAT_TERRAIN))
         pinned = np.zeros(len(mesh.points), bool) if pinned is None else np.asarray(pinned, bool)
         start = self._n_dyn
@@ -394,7 +504,7 @@ class World:
             if not pinned[i]:
                 self._friction_rows.append(dyn_index[i])
                 self._friction_shapes.append(shape._shape)
-            shape.filter = pymunk.ShapeFilter(group=group, categories=category, mask=mask)
+            shape.filter = pymunk.ShapeFilter(categories=category, mask=mask)
             space.add(b, shape)
             bodies.append(b)
         soft = SoftBody(mesh=mesh, sl=slice(start, self._n_dyn), pinned=pinned, dyn_index=dyn_index)
@@ -411,14 +521,6 @@ class World:
             soft.springs.append(spring)
         if not robot:
             self._add_surface(mesh, bodies, pinned)
-        else:
-            joined = {tuple(sorted(ij)) for ij in mesh.springs.tolist()}
-            near = np.argwhere(_pair_distances(mesh.points) < 2 * physics.point_radius)
-            for i, j in near[near[:, 0] < near[:, 1]].tolist():
-                if (i, j) not in joined:      # a no-op constraint whose only job is to keep i and j apart
-                    keep_apart = pymunk.DampedSpring(bodies[i], bodies[j], (0, 0), (0, 0), 0.0, 0.0, 0.0)
-                    keep_apart.collide_bodies = False
-                    space.add(keep_apart)
         return soft
 
     def _add_surface(self, mesh: Mesh, bodies, pinned) -> None:
@@ -479,9 +581,12 @@ class World:
         self._set_friction()
         for spring, rest in zip(self._act_springs, (self._act_rest * (self._act_matrix @ action)).tolist()):
             _set_rest_length(spring, rest)
+        self._self_contact.prepare(self.robot_pos())
         for _ in range(self.physics.substeps):
             _space_step(self._cp_space, self._substep_dt)
-            self._limits.apply(self.space)
+            state = self._state_batch.read(self.space)
+            if self._limits.apply(state) | self._self_contact.apply(state):
+                self._state_batch.write(self.space)
         self.time += ENV_DT
         self._read()
 
@@ -558,8 +663,3 @@ def spring_damping(k, substep_dt: float, relax_time: float):
     damping), with nearly the same time for every stiffness."""
     m = POINT_MASS / 2.0                  # reduced mass of two unit masses
     return m / substep_dt * np.log1p(np.asarray(k) * substep_dt * relax_time / m)
-
-
-def _pair_distances(points: np.ndarray) -> np.ndarray:
-    return np.sqrt(((points[:, None, :] - points[None, :, :]) ** 2).sum(-1))
-

@@ -141,3 +141,45 @@ def test_simulator_fingerprint_follows_the_terrain_files(tmp_path, monkeypatch):
     walker = copy / 'Walker-v0.json'
     walker.write_text(walker.read_text() + ' ')
     assert evaluation.simulator_fingerprint() != fingerprint
+
+
+def test_self_contact_pushes_a_point_out_through_the_nearest_surface_edge():
+    """A point of the robot inside another of its voxels leaves by the nearest surface edge; the edge's
+    ends take half the move each, momentum is kept and the normal velocity reverses by the restitution."""
+    mesh = sim.build_mesh(np.array([[SOFT, 0, SOFT]]), (0.0, 0.0))    # two voxels: x 0-0.1 and 0.2-0.3
+    soft = sim.SoftBody(mesh=mesh, sl=slice(0, len(mesh.points)), pinned=np.zeros(len(mesh.points), bool),
+                        dyn_index=np.arange(len(mesh.points)))
+    contact = sim.SelfContact(soft, restitution=0.5)
+    state = np.zeros((len(mesh.points), 4))
+    state[:, :2] = mesh.points
+    contact.prepare(state[:, :2])
+    assert not contact.apply(state.copy())                  # nothing inside anything
+    intruder = int(np.flatnonzero(np.isclose(mesh.points, (0.1, 0.1)).all(1))[0])  # left voxel, top right
+    edge = np.flatnonzero(np.isclose(mesh.points[:, 0], 0.2))                       # right voxel's left edge
+    state[intruder] = (0.21, 0.09, 1.0, 0.0)                # 0.01 deep, moving further in
+    contact.prepare(state[:, :2])
+    before = state.copy()
+    assert contact.apply(state)
+    assert state[intruder, 0] == pytest.approx(0.21 - 0.01 * 2 / 3)
+    np.testing.assert_allclose(state[edge, 0], 0.2 + 0.01 / 3)                        # on the edge now
+    np.testing.assert_allclose(state[:, 2:].sum(0), before[:, 2:].sum(0), atol=1e-12)  # momentum kept
+    relative = state[intruder, 2] - state[edge, 2].mean()
+    assert relative == pytest.approx(-0.5 * 1.0)           # reversed, half kept
+    others = np.setdiff1d(np.arange(len(mesh.points)), [intruder, *edge])
+    np.testing.assert_array_equal(state[others], before[others])
+
+
+def test_self_contact_pushes_back_through_the_edge_a_point_came_in_by():
+    """Deep in a voxel, near its far side, a point still leaves by the edge its own edges cross (EvoGym's
+    choice), not through the far side: that pushed points right through voxels and tore edges."""
+    mesh = sim.build_mesh(np.array([[SOFT, 0, SOFT]]), (0.0, 0.0))
+    soft = sim.SoftBody(mesh=mesh, sl=slice(0, len(mesh.points)), pinned=np.zeros(len(mesh.points), bool),
+                        dyn_index=np.arange(len(mesh.points)))
+    contact = sim.SelfContact(soft, restitution=0.5)
+    state = np.zeros((len(mesh.points), 4))
+    state[:, :2] = mesh.points
+    intruder = int(np.flatnonzero(np.isclose(mesh.points, (0.1, 0.1)).all(1))[0])
+    state[intruder, :2] = (0.29, 0.09)                      # 0.01 from the far (right) side, 0.09 from the left
+    contact.prepare(state[:, :2])
+    assert contact.apply(state)
+    assert state[intruder, 0] == pytest.approx(0.29 - 0.09 * 2 / 3)                  # back to the left
