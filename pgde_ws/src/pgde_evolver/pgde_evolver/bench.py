@@ -249,8 +249,8 @@ def plan(preset: dict, specs: Sequence[RunSpec], out: Path, weights: Optional[st
             result.done.append(spec)
             continue
         result.jobs.append(dict(spec=spec, config=config.to_dict(), out=str(out), evaluator=preset.get('evaluator', {}),
-                                weights=weights, generator=generator, preset=preset.get('source', ''), simulator=simulator,
-                                resume_from=str(path) if status == 'partial' else None))
+                                weights=weights, generator=generator, preset=preset.get('source', ''),
+                                simulator=simulator, resume_from=str(path) if status == 'partial' else None))
     return result
 
 
