@@ -394,8 +394,11 @@ def test_ctrl_c_stops_the_bench_and_the_same_command_continues(tmp_path):
     preset.write_text(TINY.replace('default: 8', 'default: 30').replace('workers: 2', 'workers: 1'))
     argv = ['--preset', str(preset), '--methods', 'ga', 'cppn-neat', '--seeds', '0', '1']
     out = tmp_path / 'interrupted'
+    # A shell's background job (CI's, for one) starts with SIGINT ignored, which a child inherits: the
+    # bench is given the default, as a terminal's foreground job has it.
     proc = subprocess.Popen([sys.executable, '-u', '-m', 'pgde_evolver.bench', *argv, '--out', str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         line, deadline = '', time.monotonic() + 120
         while '1/4 done' not in line and time.monotonic() < deadline:  # bounded: a line per finished run
