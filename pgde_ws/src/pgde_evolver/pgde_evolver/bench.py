@@ -27,6 +27,7 @@ import math
 import multiprocessing
 import os
 import re
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -254,6 +255,12 @@ def plan(preset: dict, specs: Sequence[RunSpec], out: Path, weights: Optional[st
     return result
 
 
+def _leave_ctrl_c_to_the_bench():
+    """A worker ignores SIGINT (a terminal's Ctrl-C reaches the whole process group): the bench process
+    stops the pool and says so once; a stopped run's bag is continued the next time."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def run_bench(preset: dict, specs: Sequence[RunSpec], out: Path, workers: int, weights: Optional[str] = None,
               log=print, ros=None) -> List[dict]:
     """Run every spec not finished yet in ``workers`` processes; one line per finished run.
@@ -278,7 +285,7 @@ def run_bench(preset: dict, specs: Sequence[RunSpec], out: Path, workers: int, w
         load_prior(weights)
     finished, infos = len(todo.done), []
     ctx = multiprocessing.get_context('spawn')
-    with ctx.Pool(min(workers, len(jobs))) as pool:
+    with ctx.Pool(min(workers, len(jobs)), initializer=_leave_ctrl_c_to_the_bench) as pool:
         for n, info in enumerate(pool.imap_unordered(run_one, jobs), start=1):
             infos.append(info)
             finished += 1
