@@ -203,6 +203,15 @@ def build_mesh(grid: np.ndarray, origin: tuple) -> Mesh:
                 voxel_types=np.array([grid[c] for c in cells], dtype=np.uint8), n_actuators=len(actuator_id))
 
 
+def surface_edges(voxels: np.ndarray) -> np.ndarray:
+    """(V, 4) bool: edge k of voxel v (from corner k to corner k+1, corners clockwise) belongs to that voxel
+    only, so it is on the mesh's outside."""
+    edge = np.stack([voxels, np.roll(voxels, -1, axis=1)], axis=-1)            # (V, 4, 2)
+    _, inverse, counts = np.unique(np.sort(edge, axis=-1).reshape(-1, 2), axis=0, return_inverse=True,
+                                   return_counts=True)
+    return (counts[inverse] == 1).reshape(-1, 4)
+
+
 @dataclass
 class SoftBody:
     """A mesh living in a Space: ``sl`` is its slice of the dynamic-body state arrays."""
@@ -322,10 +331,7 @@ class SelfContact:
     def __init__(self, soft: SoftBody, restitution: float):
         mesh = soft.mesh
         self.rows, self.restitution, self.corners = soft.sl, restitution, mesh.voxels    # corners clockwise
-        edge = np.stack([mesh.voxels, np.roll(mesh.voxels, -1, axis=1)], axis=-1)        # (V, 4, 2): k -> k+1
-        _, inverse, counts = np.unique(np.sort(edge, axis=-1).reshape(-1, 2), axis=0, return_inverse=True,
-                                       return_counts=True)
-        self.surface = (counts[inverse] == 1).reshape(-1, 4)     # an edge of one voxel only: outside
+        self.surface = surface_edges(mesh.voxels)
         voxels = np.flatnonzero(self.surface.any(1))
         points = np.unique(mesh.voxels[voxels])
         pairs = np.array([(p, v) for v in voxels for p in points if p not in mesh.voxels[v]], dtype=np.int64)
@@ -334,7 +340,6 @@ class SelfContact:
         self._to_centre = np.zeros((len(pairs), n_points))      # positions -> point minus voxel centre
         self._to_centre[np.arange(len(pairs)), self.pair_point] = 1.0
         np.add.at(self._to_centre, (np.arange(len(pairs))[:, None], self.corners[self.pair_voxel]), -0.25)
-        self._n_points = n_points
         # each point's neighbours along its voxels' edges (-1: none), for the edges a point came in by
         around = [set() for _ in range(n_points)]
         for corners in mesh.voxels.tolist():
@@ -356,10 +361,11 @@ class SelfContact:
         # rows 4i + k: edge k of candidate i's voxel, and its point relative to that edge's start
         start = self.corners[self.pair_voxel[self._candidates]]
         rows, first = np.arange(4 * n), start.ravel()
-        self._edges = np.zeros((4 * n, self._n_points))
+        n_points = self._to_centre.shape[1]
+        self._edges = np.zeros((4 * n, n_points))
         self._edges[rows, np.roll(start, -1, axis=1).ravel()] = 1.0
         self._edges[rows, first] = -1.0
-        self._relative = np.zeros((4 * n, self._n_points))
+        self._relative = np.zeros((4 * n, n_points))
         self._relative[rows, np.repeat(self.pair_point[self._candidates], 4)] = 1.0
         self._relative[rows, first] = -1.0
 
@@ -530,15 +536,11 @@ class World:
         point to within the edge's stretch), moved inwards by the point radius.  Each segment knows its
         neighbours along the surface, so that a point sliding over a joint is not caught on it."""
         r = self.physics.point_radius
-        owners = {}
-        for v, corners in enumerate(mesh.voxels.tolist()):      # corners clockwise: edges a -> b
-            for a, b in zip(corners, corners[1:] + corners[:1]):
-                owners.setdefault(frozenset((a, b)), []).append((v, a, b))
         edges = {}                                              # first point -> (a, b, inset start, inset end)
-        for users in owners.values():
-            v, a, b = users[0]
-            if len(users) > 1 or (pinned[a] and pinned[b]):
-                continue                                        # inside the object, or against terrain
+        for v, k in np.argwhere(surface_edges(mesh.voxels)).tolist():   # corners clockwise: edge k is a -> b
+            a, b = int(mesh.voxels[v, k]), int(mesh.voxels[v, (k + 1) % 4])
+            if pinned[a] and pinned[b]:
+                continue                                        # against terrain
             pa, pb = mesh.points[a], mesh.points[b]
             inward = mesh.points[mesh.voxels[v]].mean(0) - (pa + pb) / 2
             inward *= r / np.linalg.norm(inward)
