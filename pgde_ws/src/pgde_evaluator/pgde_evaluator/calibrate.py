@@ -30,7 +30,8 @@ SPACE = {
     'relax_time': (0.003, 0.03, True),
     'friction': (0.01, 0.3, True),
     'friction_per_speed': (0.03, 0.3, True),
-    'point_radius': (0.025, 0.045, False),
+    'point_radius': (0.002, 0.02, True),
+    'contact_slop': (5e-5, 2e-3, True),
     'contact_restitution': (0.0, 1.0, False),
 }
 SUBSTEP_CHOICES = (3, 4)

@@ -26,10 +26,11 @@ the travel limits and the robot's self-contact after it (every body's position a
 one batch call, written back with one when something moved); once per env step Python sets the
 actuated rest lengths and every point's friction, and reads all positions/velocities.
 
-Contacts: a point's circle has radius ``Physics.point_radius``; fixed terrain (and the
-robot-facing shape of a rigid object) is inset by that radius, and a soft object meets the robot
-at segments along its outer edges inset by it, so a point touches everything at the true voxel
-surface, as EvoGym's point-in-voxel test does.  Friction on voxels is EvoGym's drag, viscous and
+Contacts: a point's circle has a small radius ``Physics.point_radius`` (a circle rounds every corner it
+meets by its radius, and EvoGym's voxels have sharp ones); fixed terrain (and the robot-facing shape of a
+rigid object) is inset by that radius, and a soft object meets the robot at thick segments along its outer
+edges that follow the object's points (:class:`ObjectSurface`), so a point touches everything at the true
+voxel surface, as EvoGym's point-in-voxel test does.  Friction on voxels is EvoGym's drag, viscous and
 proportional to the load (:meth:`World._set_friction`); on the ground plane it is Coulomb friction 2.
 
 Units are EvoGym's: one voxel is 0.1 long, point mass 1.0, gravity 110, one env step is 0.003 s
@@ -68,7 +69,7 @@ SOFT_LIMIT = TRAVEL_LIMIT[SOFT]
 LIMIT_CORRECTION = 0.8
 ACTION_LOW, ACTION_HIGH = 0.6, 1.6   # EvoGym's actuation range (target length ratio)
 CONTACT_CORRECTION = 0.2    # fraction of a penetration removed per substep
-COLLISION_SLOP = 0.002      # allowed overlap (0.02 voxel) before position correction kicks in
+SURFACE_RADIUS = 0.03       # a soft object's surface segments: their thickness (ObjectSurface)
 FLOOR_HALF_WIDTH = 1000.0   # EvoGym has a ground plane at y = 0 under every world, beyond its terrain
 # ... with a contact of its own (not its voxels' drag): a stiff penalty force N and a friction of
 # 2 N tanh(0.2 N v), i.e. Coulomb friction 2 at any real sliding speed.
@@ -89,7 +90,8 @@ class Physics:
     relax_time: float = 0.009       # s: a spring's gap closes with this time; EvoGym's rest-length reset gives ~9 ms
     friction: float = 0.05          # a point's friction coefficient at rest ...
     friction_per_speed: float = 0.1  # ... plus this times its speed (s per unit): EvoGym's contact drag is viscous
-    point_radius: float = 0.035     # a point's contact radius on terrain and objects: 2r < 0.1
+    point_radius: float = 0.005     # a point's contact radius on terrain and objects: small, as EvoGym's corners are sharp
+    contact_slop: float = 0.0002    # overlap left uncorrected (Chipmunk's slop): points rest this far inside terrain
     contact_restitution: float = 0.5  # normal velocity kept, reversed, by a point pushed out of its own body's voxel
 
 
@@ -97,9 +99,8 @@ PHYSICS = Physics()
 
 # Collision categories: robot points hit terrain, rigid objects and the surfaces of soft objects (not
 # each other: SelfContact); a rigid object has one shape for terrain (expanded by r) and one for points
-# (inset by r); a soft object's points hit terrain only, and the robot meets the object at segments along
-# its surface edges, inset by r, so that it touches the object's true surface (as EvoGym's point-in-voxel
-# test).
+# (inset by r); a soft object's points hit terrain only, and the robot meets the object at its
+# ObjectSurface, so that it touches the object's true surface (as EvoGym's point-in-voxel test).
 CAT_TERRAIN, CAT_POINTS, CAT_RIGID_T, CAT_RIGID_P, CAT_OBJECT_POINTS, CAT_OBJECT_SURFACE = 1, 2, 4, 8, 16, 32
 # Collision types: the ground plane's contacts with mesh points get the plane's own friction.
 COLLIDE_FLOOR, COLLIDE_POINT = 1, 2
@@ -220,6 +221,7 @@ class SoftBody:
     pinned: np.ndarray                    # bool per point: fixed in the world (static body)
     dyn_index: np.ndarray                 # per point: row in the state arrays, or -1 when pinned
     springs: list = field(default_factory=list)
+    surface: 'ObjectSurface | None' = None   # a soft object's surface for the robot to touch
 
 
 @dataclass
@@ -417,6 +419,44 @@ class SelfContact:
         return ((beyond & ends) & (q >= 0)[:, :, None]).any(1)
 
 
+class ObjectSurface:
+    """Where the robot touches a soft object (EvoGym: a robot point inside one of the object's voxels): a
+    rounded Chipmunk segment along each of the object's outer edges (but those held at both ends by fixed
+    terrain, which covers them), set back into the object by the point radius plus its own, so that a
+    point touches the edge itself.  :meth:`follow` moves both ends of every segment with the edge's two
+    points, once per env step.  The segments' radius (``SURFACE_RADIUS``) gives the surface a thickness, so
+    that a point pressed into a sagging deck stays on top of it, and rounds the joints between segments.
+    """
+
+    def __init__(self, soft: SoftBody, bodies, point_radius: float):
+        mesh, pinned = soft.mesh, soft.pinned
+        voxel, k = np.nonzero(surface_edges(mesh.voxels))
+        a, b = mesh.voxels[voxel, k], mesh.voxels[voxel, (k + 1) % 4]     # corners clockwise: inside on the right
+        keep = ~(pinned[a] & pinned[b])
+        self.a, self.b = a[keep], b[keep]
+        # on a moving end's body: Chipmunk indexes a static body's shapes once and would not see them move
+        self.owner = np.where(pinned[self.a], self.b, self.a)
+        self.setback = point_radius + SURFACE_RADIUS
+        self.shapes = []
+        for owner, (start, end) in zip(self.owner.tolist(), self._ends(mesh.points)):
+            seg = pymunk.Segment(bodies[owner], start, end, SURFACE_RADIUS)
+            seg.friction = 1.0                                  # as terrain: the robot point's friction decides
+            seg.filter = pymunk.ShapeFilter(categories=CAT_OBJECT_SURFACE, mask=CAT_POINTS)
+            self.shapes.append(seg)
+        self._shape_ptrs = [seg._shape for seg in self.shapes]
+
+    def _ends(self, points: np.ndarray) -> list:
+        """[(start, end)] of every segment relative to its owner's position, from all of the object's points."""
+        d = points[self.b] - points[self.a]
+        inward = np.stack([d[:, 1], -d[:, 0]], 1) * (self.setback / np.sqrt(np.einsum('ij,ij->i', d, d)))[:, None]
+        start = points[self.a] + inward - points[self.owner]
+        return list(zip(map(tuple, start.tolist()), map(tuple, (start + d).tolist())))
+
+    def follow(self, points: np.ndarray) -> None:
+        for shape, (start, end) in zip(self._shape_ptrs, self._ends(points)):
+            _set_endpoints(shape, start, end)
+
+
 class World:
     """One simulated scene: static terrain boxes, a robot and the task's objects.
 
@@ -434,7 +474,7 @@ class World:
         space.gravity = (0.0, -GRAVITY)
         space.damping = math.exp(-DRAG)
         space.iterations = physics.iterations
-        space.collision_slop = COLLISION_SLOP
+        space.collision_slop = physics.contact_slop
         self._substep_dt = ENV_DT / physics.substeps
         space.collision_bias = _bias(self._substep_dt)
         self._n_dyn = 0
@@ -526,36 +566,9 @@ class World:
             space.add(spring)
             soft.springs.append(spring)
         if not robot:
-            self._add_surface(mesh, bodies, pinned)
+            soft.surface = ObjectSurface(soft, bodies, physics.point_radius)
+            space.add(*soft.surface.shapes)
         return soft
-
-    def _add_surface(self, mesh: Mesh, bodies, pinned) -> None:
-        """A segment along every outer edge of a soft object (but those held at both ends by fixed terrain,
-        which covers them), on the body of the edge's first point
-        (points do not rotate, so it keeps its direction; it follows that point, and the edge's other
-        point to within the edge's stretch), moved inwards by the point radius.  Each segment knows its
-        neighbours along the surface, so that a point sliding over a joint is not caught on it."""
-        r = self.physics.point_radius
-        edges = {}                                              # first point -> (a, b, inset start, inset end)
-        for v, k in np.argwhere(surface_edges(mesh.voxels)).tolist():   # corners clockwise: edge k is a -> b
-            a, b = int(mesh.voxels[v, k]), int(mesh.voxels[v, (k + 1) % 4])
-            if pinned[a] and pinned[b]:
-                continue                                        # against terrain
-            pa, pb = mesh.points[a], mesh.points[b]
-            inward = mesh.points[mesh.voxels[v]].mean(0) - (pa + pb) / 2
-            inward *= r / np.linalg.norm(inward)
-            edges[a] = (a, b, pa + inward, pb + inward)
-        ends = {b: start for a, b, start, _ in edges.values()}  # last point -> start of the edge ending there
-        for a, b, start, end in edges.values():
-            origin = mesh.points[a]
-            seg = pymunk.Segment(bodies[a], tuple(start - origin), tuple(end - origin), 0.0)
-            prev_start = ends.get(a)
-            next_end = edges[b][3] if b in edges else None
-            if prev_start is not None and next_end is not None:
-                seg.set_neighbors(tuple(prev_start - origin), tuple(next_end - origin))
-            seg.friction = 1.0                                  # as terrain: the robot point's friction decides
-            seg.filter = pymunk.ShapeFilter(categories=CAT_OBJECT_SURFACE, mask=CAT_POINTS)
-            self.space.add(seg)
 
     def _add_rigid(self, box) -> RigidObject:
         x0, y0, x1, y1 = box
@@ -584,6 +597,8 @@ class World:
         for spring, rest in zip(self._act_springs, (self._act_rest * (self._act_matrix @ action)).tolist()):
             _set_rest_length(spring, rest)
         self._self_contact.prepare(self.robot_pos())
+        for soft in self.objects:
+            soft.surface.follow(self.mesh_points(soft))
         for _ in range(self.physics.substeps):
             _space_step(self._cp_space, self._substep_dt)
             state = self._state_batch.read(self.space)
@@ -646,6 +661,7 @@ class World:
 # an env step sets every actuated spring, so call Chipmunk directly (~0.15 us).
 _set_rest_length = _cp.cpDampedSpringSetRestLength
 _set_friction = _cp.cpShapeSetFriction
+_set_endpoints = _cp.cpSegmentShapeSetEndpoints
 _clip = np._core.umath.clip              # the ufunc itself: np.clip's Python wrapper costs more on 100 values
 # Likewise Space.step's Python wrapper (body checks, post-step callbacks: none used here) costs more
 # than a small step itself; World calls pymunk's Space.step once, then Chipmunk's directly.

@@ -183,3 +183,44 @@ def test_self_contact_pushes_back_through_the_edge_a_point_came_in_by():
     contact.prepare(state[:, :2])
     assert contact.apply(state)
     assert state[intruder, 0] == pytest.approx(0.29 - 0.09 * 2 / 3)                  # back to the left
+
+
+@pytest.mark.parametrize('task', ['Walker-v0', 'DownStepper-v0'])
+def test_a_block_pulsing_in_place_does_not_creep_off_the_end_of_the_terrain(task):
+    """A solid block of horizontal actuators, all in phase, starts a voxel from the terrain's left end and
+    overhangs it as it widens.  EvoGym's terrain voxels have sharp corners and it stays put (0.5 voxels in
+    500 steps on Walker-v0, 0.0 on DownStepper-v0); with contact circles of radius 0.035 (a corner rounded
+    by a third of a voxel) and Chipmunk's default slop it crept 16 voxels left, and off DownStepper's top."""
+    from pgde_evaluator import fidelity
+    gait = next(g for g in fidelity.load_reference()['gaits'] if g['name'] == 'sync25')
+    episode, _ = fidelity.replay(task, np.full((5, 5), H_ACT), gait)
+    assert not episode.terminated
+    assert abs(episode.dx) < 5.0, episode.dx
+
+
+def test_the_robot_stays_on_top_of_a_sagging_deck():
+    """BridgeWalker's soft deck: the robot meets segments that follow both ends of each surface edge and
+    have a thickness; zero-thickness segments carried by one end let points of a walking robot sink through
+    the deck (to 3.1 voxels, the deck's bottom is 3, its top 5)."""
+    import gymnasium
+    import pgde_evaluator.tasks  # noqa: F401
+    from pgde_evaluator import fidelity
+    ref = fidelity.load_reference()
+    env = gymnasium.make('pgde/BridgeWalker-v0', body=np.array(ref['bodies'][0])).unwrapped   # speed_bot
+    env.reset(seed=0)
+    world = env.sim
+    lowest = np.inf
+    for a in fidelity.gait_actions(env.body, ref['gaits'][0], 300).astype(np.float32):
+        env.step(a)
+        lowest = min(lowest, world.robot_pos()[:, 1].min())
+    assert lowest > 0.45, lowest                         # voxels x 0.1: on the deck's top, give or take its sag
+    deck = world.objects[0]
+    points = world.mesh_points(deck)
+    surface = deck.surface
+    for shape, a, b, owner in zip(surface.shapes, surface.a, surface.b, surface.owner):
+        origin = np.array(shape.body.position)
+        d = points[b] - points[a]
+        inward = np.array([d[1], -d[0]]) / np.linalg.norm(d) * surface.setback
+        np.testing.assert_allclose(origin + np.array(shape.a), points[a] + inward, atol=1e-3)  # set at the
+        np.testing.assert_allclose(origin + np.array(shape.b), points[b] + inward, atol=1e-3)  # step's start
+        assert shape.body is not world.space.static_body and not deck.pinned[owner]
