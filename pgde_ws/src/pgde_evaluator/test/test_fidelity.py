@@ -13,13 +13,14 @@ from pgde_evaluator import bench_fidelity, calibrate, fidelity, sim
 REF = fidelity.load_reference()
 
 # The CI-sized check: Walker-v0, the first 24 bodies x 5 moving gaits (a few seconds).  At the shipped
-# constants these pairs measure rho_dx 0.81, rho_best_gait 0.79, scale 1.06 (with circles between the
+# constants these pairs measure rho_dx 0.85, rho_best_gait 0.84, scale 0.99 (with contact circles of
+# radius 0.035: 0.81 / 0.79 / 1.06; with circles between the
 # robot's points for its self-contact: 0.70 / 0.75 / 1.10; with Chipmunk joints for the travel limits and
 # Coulomb friction 0.4: 0.57 / 0.76 / 0.97; the simulator before any calibration: rho_dx 0.41 on Walker's
 # calibration part, scale 0.59); the floors sit a little below, so that a change that breaks the physics
 # fails.
 CI_TASK, CI_BODIES = 'Walker-v0', range(24)
-RHO_DX_FLOOR, RHO_BEST_GAIT_FLOOR = 0.74, 0.74
+RHO_DX_FLOOR, RHO_BEST_GAIT_FLOOR = 0.8, 0.8
 SCALE_RANGE = (0.75, 1.3)
 
 
@@ -91,14 +92,15 @@ def test_ci_sized_fidelity_check():
 
 def test_symmetric_bodies_under_symmetric_gaits_stay_nearly_put():
     # solid_h_act, solid_v_act and checker_h_v under rowwave25 and sync25 (left-right symmetric):
-    # EvoGym moves them 1.4 voxels on average, ours 3.5 at the shipped constants (solid_h_act under
-    # sync25: 15.9 to the left).  Chipmunk's sequential solver breaks the symmetry a little, and EvoGym's
+    # EvoGym moves them 1.4 voxels on average, ours 2.3 at the shipped constants (3.5 with contact circles
+    # of radius 0.035, which pushed solid_h_act under sync25 15.9 voxels to the left, off the terrain's
+    # rounded end).  Chipmunk's sequential solver breaks the symmetry a little, and EvoGym's
     # position-only travel limits, which we now share, amplify any turn (docs/simulator.md); with joints
     # for the limits it was 1.9, and with 4 solver iterations 6.3.
     gaits = [g for g in REF['gaits'] if g['name'] in ('rowwave25', 'sync25')]
     dx = [fidelity.replay('Walker-v0', REF['bodies'][REF['body_names'].index(name)], g)[0].dx
           for name in ('solid_h_act', 'solid_v_act', 'checker_h_v') for g in gaits]
-    assert np.mean(np.abs(dx)) < 5.0, dx
+    assert np.mean(np.abs(dx)) < 3.5, dx
 
 
 def test_score_orders_better_figures_higher():
