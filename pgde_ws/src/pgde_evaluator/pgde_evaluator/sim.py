@@ -69,7 +69,7 @@ SOFT_LIMIT = TRAVEL_LIMIT[SOFT]
 LIMIT_CORRECTION = 0.8
 ACTION_LOW, ACTION_HIGH = 0.6, 1.6   # EvoGym's actuation range (target length ratio)
 CONTACT_CORRECTION = 0.2    # fraction of a penetration removed per substep
-SURFACE_RADIUS = 0.03       # a soft object's surface segments: their thickness (ObjectSurface)
+SURFACE_RADIUS = 0.03       # radius of a soft object's surface segments (ObjectSurface): a thickness to stand on
 FLOOR_HALF_WIDTH = 1000.0   # EvoGym has a ground plane at y = 0 under every world, beyond its terrain
 # ... with a contact of its own (not its voxels' drag): a stiff penalty force N and a friction of
 # 2 N tanh(0.2 N v), i.e. Coulomb friction 2 at any real sliding speed.
