@@ -20,7 +20,8 @@
 # The simulator has since become ~0.77x as fast per env step (EvoGym's travel limits and friction):
 # whole Pusher-v0 runs (GA, CDMEO, PGDE at budget 100, 2 at once, tuning seeds 100-104) took 4:50-5:30,
 # 3.0-3.3 s per evaluation per core -> 12.5-14 core-hours, 6-7 hours with 2 workers; the point-in-voxel
-# self-contact since steps at 0.85-0.88x that speed: count on 7-8 hours with 2 workers;
+# self-contact since steps at 0.85-0.88x that speed, and the moving object surface costs Pusher-v0 ~15 %
+# more (bench_sim: 3,626 against 4,276 env steps/s): count on 7.5-8.5 hours with 2 workers;
 # resumable, so it can be finished over several sittings.
 seeds: [0, 1, 2, 3, 4]
 budget:
