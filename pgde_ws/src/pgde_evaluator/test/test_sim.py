@@ -2,11 +2,13 @@
 
 import shutil
 
+import gymnasium
 import numpy as np
 import pytest
 
+import pgde_evaluator.tasks  # noqa: F401  (registers the envs)
 from pgde_core import H_ACT, RIGID, SOFT, V_ACT, sample_random_body
-from pgde_evaluator import sim
+from pgde_evaluator import fidelity, sim
 from pgde_evaluator.terrain import load_world
 
 GROUND = load_world('Walker-v0').terrain_boxes()     # flat ground, top at y = 0.1
@@ -191,7 +193,6 @@ def test_a_block_pulsing_in_place_does_not_creep_off_the_end_of_the_terrain(task
     overhangs it as it widens.  EvoGym's terrain voxels have sharp corners and it stays put (0.5 voxels in
     500 steps on Walker-v0, 0.0 on DownStepper-v0); with contact circles of radius 0.035 (a corner rounded
     by a third of a voxel) and Chipmunk's default slop it crept 16 voxels left, and off DownStepper's top."""
-    from pgde_evaluator import fidelity
     gait = next(g for g in fidelity.load_reference()['gaits'] if g['name'] == 'sync25')
     episode, _ = fidelity.replay(task, np.full((5, 5), H_ACT), gait)
     assert not episode.terminated
@@ -202,9 +203,6 @@ def test_the_robot_stays_on_top_of_a_sagging_deck():
     """BridgeWalker's soft deck: the robot meets segments that follow both ends of each surface edge and
     have a thickness; zero-thickness segments carried by one end let points of a walking robot sink through
     the deck (to 3.1 voxels, the deck's bottom is 3, its top 5)."""
-    import gymnasium
-    import pgde_evaluator.tasks  # noqa: F401
-    from pgde_evaluator import fidelity
     ref = fidelity.load_reference()
     env = gymnasium.make('pgde/BridgeWalker-v0', body=np.array(ref['bodies'][0])).unwrapped   # speed_bot
     env.reset(seed=0)
