@@ -419,6 +419,79 @@ class SelfContact:
         return ((beyond & ends) & (q >= 0)[:, :, None]).any(1)
 
 
+class TerrainCorners:
+    """EvoGym's point-in-voxel test runs both ways between two objects, so the terrain's points are tested
+    against the robot's voxels too.  Only a convex corner of the terrain (a ledge's end, a step's edge, a
+    bump's top) can get inside a robot voxel whose points are all outside the terrain; when one does, the
+    voxel's nearest surface edge is pushed back off it, both of the edge's ends by the whole depth (the
+    terrain does not move), and their normal velocity towards the corner is reversed, keeping
+    ``restitution`` of it.
+
+    Without it a corner cuts into a robot voxel unopposed: a body hanging over a ledge folds round the
+    edge and tips off, where EvoGym's corner holds the voxel's edge up.  (The corners along flat terrain
+    are left out: tested too, they ranked worse on the calibration part; docs/simulator.md.)  The candidate
+    (voxel, corner) pairs are found once per env step (:meth:`prepare`), as SelfContact's.
+    """
+
+    def __init__(self, soft: SoftBody, corners: np.ndarray, restitution: float):
+        surface = surface_edges(soft.mesh.voxels)
+        voxels = np.flatnonzero(surface.any(1))
+        self.rows, self.restitution = soft.sl, restitution
+        self.voxel_corners, self.surface = soft.mesh.voxels[voxels], surface[voxels]   # clockwise
+        corners = np.asarray(corners, dtype=float).reshape(-1, 2)
+        self.corners = corners[np.argsort(corners[:, 0], kind='stable')]               # sorted by x
+        self._voxel, self._corner = np.zeros(0, dtype=np.int64), np.zeros((0, 2))
+
+    def prepare(self, pos: np.ndarray) -> None:
+        """This env step's candidate pairs: the corners within ``SELF_CONTACT_REACH`` of a voxel's centre."""
+        centre = pos[self.voxel_corners].mean(1)
+        lo, hi = np.searchsorted(self.corners[:, 0], (centre[:, 0].min() - SELF_CONTACT_REACH,
+                                                      centre[:, 0].max() + SELF_CONTACT_REACH))
+        near = self.corners[lo:hi]
+        d = centre[:, None, :] - near[None]
+        self._voxel, corner = np.nonzero(np.einsum('vmj,vmj->vm', d, d) < SELF_CONTACT_REACH ** 2)
+        self._corner = near[corner]
+
+    def apply(self, state: np.ndarray) -> bool:
+        """Push the robot's voxels (``state`` changed in place) off the corners inside them; True if any was."""
+        if not len(self._voxel):
+            return False
+        pos, vel = state[self.rows, :2], state[self.rows, 2:]
+        a = pos[self.voxel_corners[self._voxel]]                          # (n, 4, 2)
+        e = np.roll(a, -1, axis=1) - a                                    # edge k: corner k -> k + 1
+        rel = self._corner[:, None, :] - a
+        inwards = e[..., 1] * rel[..., 0] - e[..., 0] * rel[..., 1]       # depth x length: > 0 inside
+        hit = np.flatnonzero((inwards > 0).all(1))
+        if not len(hit):
+            return False
+        e, voxel = e[hit], self._voxel[hit]
+        length = np.sqrt(np.einsum('nkj,nkj->nk', e, e))
+        depth = np.where(self.surface[voxel], inwards[hit] / length, np.inf)
+        k = depth.argmin(1)
+        i = np.arange(len(hit))
+        d, e, length = depth[i, k], e[i, k], length[i, k]
+        normal = np.stack([-e[:, 1], e[:, 0]], 1) / length[:, None]      # outwards
+        ends = (self.voxel_corners[voxel, k], self.voxel_corners[voxel, (k + 1) % 4])
+        v_out = np.einsum('nj,nj->n', 0.5 * (vel[ends[0]] + vel[ends[1]]), normal)   # the edge onto the corner
+        shove = (np.maximum(v_out, 0.0) * -(1.0 + self.restitution))[:, None] * normal
+        for rows in ends:
+            np.add.at(pos, rows, -d[:, None] * normal)
+            np.add.at(vel, rows, shove)
+        return True
+
+
+def convex_corners(boxes) -> np.ndarray:
+    """(M, 2) the voxel corners of the fixed terrain ``boxes`` (world units, on the voxel grid) that touch
+    exactly one of its voxels: the terrain's convex corners."""
+    cells = {(cx, cy) for x0, y0, x1, y1 in boxes
+             for cx in range(round(x0 / VOXEL), round(x1 / VOXEL)) for cy in range(round(y0 / VOXEL), round(y1 / VOXEL))}
+    touching = {}
+    for cx, cy in cells:
+        for corner in ((cx, cy), (cx + 1, cy), (cx, cy + 1), (cx + 1, cy + 1)):
+            touching[corner] = touching.get(corner, 0) + 1
+    return np.array(sorted(c for c, n in touching.items() if n == 1), dtype=float).reshape(-1, 2) * VOXEL
+
+
 class ObjectSurface:
     """Where the robot touches a soft object (EvoGym: a robot point inside one of the object's voxels): a
     rounded Chipmunk segment along each of the object's outer edges (but those held at both ends by fixed
@@ -500,6 +573,7 @@ class World:
         self._act_matrix = mesh.act_matrix
         self._limits = EdgeLimits([self.robot, *self.objects])
         self._self_contact = SelfContact(self.robot, physics.contact_restitution)
+        self._terrain_corners = TerrainCorners(self.robot, convex_corners(terrain_boxes), physics.contact_restitution)
         self._friction_rows = np.array(self._friction_rows, dtype=np.int64)
 
         self._state_batch = BodyBatch(pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY, 4)
@@ -597,12 +671,13 @@ class World:
         for spring, rest in zip(self._act_springs, (self._act_rest * (self._act_matrix @ action)).tolist()):
             _set_rest_length(spring, rest)
         self._self_contact.prepare(self.robot_pos())
+        self._terrain_corners.prepare(self.robot_pos())
         for soft in self.objects:
             soft.surface.follow(self.mesh_points(soft))
         for _ in range(self.physics.substeps):
             _space_step(self._cp_space, self._substep_dt)
             state = self._state_batch.read(self.space)
-            if self._limits.apply(state) | self._self_contact.apply(state):
+            if self._limits.apply(state) | self._self_contact.apply(state) | self._terrain_corners.apply(state):
                 self._state_batch.write(self.space)
         self.time += ENV_DT
         self._read()

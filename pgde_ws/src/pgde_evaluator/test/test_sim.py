@@ -187,6 +187,30 @@ def test_self_contact_pushes_back_through_the_edge_a_point_came_in_by():
     assert state[intruder, 0] == pytest.approx(0.29 - 0.09 * 2 / 3)                  # back to the left
 
 
+def test_convex_corners_are_the_grid_corners_touching_one_terrain_voxel():
+    """A two-step staircase (as UpStepper's: the upper step rests on the lower one's end, empty beneath)."""
+    boxes = [(0.0, 0.0, 0.3, 0.1), (0.2, 0.1, 0.5, 0.2)]
+    corners = {tuple(c) for c in np.round(sim.convex_corners(boxes) / sim.VOXEL).astype(int).tolist()}
+    assert corners == {(0, 0), (0, 1), (3, 0), (2, 2), (5, 1), (5, 2)}
+    assert sim.convex_corners([]).shape == (0, 2)
+
+
+def test_a_terrain_corner_holds_up_the_robot_voxel_over_it():
+    """A soft bar half over a ledge's end.  EvoGym tests the terrain's points against the robot's voxels,
+    so the corner pushes the voxel above it off; without that the corner cut 0.24 voxels into it."""
+    corner = np.array([0.5, 0.1])
+    world = sim.World(np.full((1, 3), SOFT), (4.5, 1), terrain_boxes=[(0.0, 0.0, 0.5, 0.1)])
+    deepest = 0.0
+    for _ in range(200):
+        world.step(np.zeros(0))
+        for quad in world.robot_pos()[world.robot.mesh.voxels]:
+            e = np.roll(quad, -1, axis=0) - quad
+            rel = corner - quad
+            deepest = max(deepest, ((e[:, 1] * rel[:, 0] - e[:, 0] * rel[:, 1]) / np.linalg.norm(e, axis=1)).min())
+    assert deepest < 0.02 * sim.VOXEL, deepest / sim.VOXEL
+    assert world.finite()
+
+
 @pytest.mark.parametrize('task', ['Walker-v0', 'DownStepper-v0'])
 def test_a_block_pulsing_in_place_does_not_creep_off_the_end_of_the_terrain(task):
     """A solid block of horizontal actuators, all in phase, starts a voxel from the terrain's left end and
