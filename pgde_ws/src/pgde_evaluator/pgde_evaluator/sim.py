@@ -19,6 +19,8 @@ Model (what EvoGym computes, shared/calibration/README.md; measured against EvoG
 * a ground plane at y = 0 under every world;
 * the robot's contact with itself as EvoGym's point-in-voxel test: a point inside another of its
   surface voxels is pushed out through the surface edge it came in by (:class:`SelfContact`).
+* the terrain's points tested against the robot's voxels too, as EvoGym's test runs both ways: a convex
+  terrain corner inside a robot voxel pushes the voxel's edge off it (:class:`TerrainCorners`).
 
 Route: every point mass is a pymunk ``Body`` (infinite moment: points do not spin) carrying a
 ``Circle`` for contacts; Chipmunk's C solver does the springs and contacts of each substep, numpy
@@ -92,7 +94,7 @@ class Physics:
     friction_per_speed: float = 0.1  # ... plus this times its speed (s per unit): EvoGym's contact drag is viscous
     point_radius: float = 0.005     # a point's contact radius on terrain and objects: small, as EvoGym's corners are sharp
     contact_slop: float = 0.0002    # overlap left uncorrected (Chipmunk's slop): points rest this far inside terrain
-    contact_restitution: float = 0.5  # normal velocity kept, reversed, by a point pushed out of its own body's voxel
+    contact_restitution: float = 0.5  # normal velocity kept, reversed, where a point is pushed out of a robot voxel
 
 
 PHYSICS = Physics()
@@ -403,29 +405,21 @@ class SelfContact:
         return True
 
     def _crossed(self, pos, p, voxel, e):
-        """(h, 4) bool: which of each voxel's edges (starts at its corners, vectors ``e``) one of the
-        point's own edges crosses, as EvoGym picks the edges to push out through: those a point came in
-        by, never the far side of the voxel (that pushed a point right through it and tore edges)."""
+        """(h, 4) bool: which of each voxel's edges (vectors ``e``) one of the point's own edges crosses, as
+        EvoGym picks the edges to push out through: those a point came in by, never the far side of the
+        voxel (that pushed a point right through it and tore edges)."""
         q = self.neighbours[p]                                  # (h, m): the point's own edges p -> q
-        a = pos[self.corners[voxel]]                            # (h, 4, 2)
-        pq = pos[q] - pos[p][:, None, :]                        # (h, m, 2)
-
-        def side(u, v):                                         # cross products, broadcast
-            return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-        # q beyond edge k's line (p is inside all four), and edge k's ends on both sides of p -> q
-        beyond = side(e[:, None], pos[q][:, :, None] - a[:, None]) > 0                       # (h, m, 4)
-        rel_a = a[:, None] - pos[p][:, None, None]                                           # (h, 1, 4, 2)
-        ends = side(pq[:, :, None], rel_a) * side(pq[:, :, None], rel_a + e[:, None]) < 0     # (h, m, 4)
-        return ((beyond & ends) & (q >= 0)[:, :, None]).any(1)
+        return _crossed_by(pos[self.corners[voxel]], e, pos[p], pos[q], q >= 0)
 
 
 class TerrainCorners:
     """EvoGym's point-in-voxel test runs both ways between two objects, so the terrain's points are tested
     against the robot's voxels too.  Only a convex corner of the terrain (a ledge's end, a step's edge, a
     bump's top) can get inside a robot voxel whose points are all outside the terrain; when one does, the
-    voxel's nearest surface edge is pushed back off it, both of the edge's ends by the whole depth (the
-    terrain does not move), and their normal velocity towards the corner is reversed, keeping
-    ``restitution`` of it.
+    voxel's nearest surface edge that one of the corner's two terrain edges crosses (the edge it came in by,
+    as EvoGym picks it and as :class:`SelfContact` does) is pushed back off it, both of the edge's ends by
+    the whole depth (the terrain does not move), and their normal velocity towards the corner is reversed,
+    keeping ``restitution`` of it.
 
     Without it a corner cuts into a robot voxel unopposed: a body hanging over a ledge folds round the
     edge and tips off, where EvoGym's corner holds the voxel's edge up.  (The corners along flat terrain
@@ -433,14 +427,15 @@ class TerrainCorners:
     (voxel, corner) pairs are found once per env step (:meth:`prepare`), as SelfContact's.
     """
 
-    def __init__(self, soft: SoftBody, corners: np.ndarray, restitution: float):
+    def __init__(self, soft: SoftBody, corners: tuple, restitution: float):
         surface = surface_edges(soft.mesh.voxels)
         voxels = np.flatnonzero(surface.any(1))
         self.rows, self.restitution = soft.sl, restitution
         self.voxel_corners, self.surface = soft.mesh.voxels[voxels], surface[voxels]   # clockwise
-        corners = np.asarray(corners, dtype=float).reshape(-1, 2)
-        self.corners = corners[np.argsort(corners[:, 0], kind='stable')]               # sorted by x
-        self._voxel, self._corner = np.zeros(0, dtype=np.int64), np.zeros((0, 2))
+        at, ends = corners
+        order = np.argsort(at[:, 0], kind='stable')
+        self.corners, self.corner_ends = at[order], ends[order]                        # sorted by x
+        self._voxel, self._corner, self._ends = np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros((0, 2, 2))
 
     def prepare(self, pos: np.ndarray) -> None:
         """This env step's candidate pairs: the corners within ``SELF_CONTACT_REACH`` of a voxel's centre."""
@@ -450,7 +445,7 @@ class TerrainCorners:
         near = self.corners[lo:hi]
         d = centre[:, None, :] - near[None]
         self._voxel, corner = np.nonzero(np.einsum('vmj,vmj->vm', d, d) < SELF_CONTACT_REACH ** 2)
-        self._corner = near[corner]
+        self._corner, self._ends = near[corner], self.corner_ends[lo:hi][corner]
 
     def apply(self, state: np.ndarray) -> bool:
         """Push the robot's voxels (``state`` changed in place) off the corners inside them; True if any was."""
@@ -464,32 +459,57 @@ class TerrainCorners:
         hit = np.flatnonzero((inwards > 0).all(1))
         if not len(hit):
             return False
-        e, voxel = e[hit], self._voxel[hit]
+        a, e, voxel = a[hit], e[hit], self._voxel[hit]
         length = np.sqrt(np.einsum('nkj,nkj->nk', e, e))
-        depth = np.where(self.surface[voxel], inwards[hit] / length, np.inf)
+        entered = self.surface[voxel] & _crossed_by(a, e, self._corner[hit], self._ends[hit])
+        depth = np.where(entered, inwards[hit] / length, np.inf)
         k = depth.argmin(1)
         i = np.arange(len(hit))
+        out = np.isfinite(depth[i, k])
+        i, k, voxel = i[out], k[out], voxel[out]
+        if not len(i):
+            return False
         d, e, length = depth[i, k], e[i, k], length[i, k]
         normal = np.stack([-e[:, 1], e[:, 0]], 1) / length[:, None]      # outwards
-        ends = (self.voxel_corners[voxel, k], self.voxel_corners[voxel, (k + 1) % 4])
-        v_out = np.einsum('nj,nj->n', 0.5 * (vel[ends[0]] + vel[ends[1]]), normal)   # the edge onto the corner
+        edge_ends = (self.voxel_corners[voxel, k], self.voxel_corners[voxel, (k + 1) % 4])
+        v_out = np.einsum('nj,nj->n', 0.5 * (vel[edge_ends[0]] + vel[edge_ends[1]]), normal)   # onto the corner
         shove = (np.maximum(v_out, 0.0) * -(1.0 + self.restitution))[:, None] * normal
-        for rows in ends:
+        for rows in edge_ends:
             np.add.at(pos, rows, -d[:, None] * normal)
             np.add.at(vel, rows, shove)
         return True
 
 
-def convex_corners(boxes) -> np.ndarray:
-    """(M, 2) the voxel corners of the fixed terrain ``boxes`` (world units, on the voxel grid) that touch
-    exactly one of its voxels: the terrain's convex corners."""
+def convex_corners(boxes) -> tuple:
+    """The terrain's convex corners: the voxel corners of the fixed terrain ``boxes`` (world units, on the
+    voxel grid) that touch exactly one of its voxels, (M, 2); and for each the far ends of its two terrain
+    edges, along the sides of that voxel, (M, 2, 2)."""
     cells = {(cx, cy) for x0, y0, x1, y1 in boxes
              for cx in range(round(x0 / VOXEL), round(x1 / VOXEL)) for cy in range(round(y0 / VOXEL), round(y1 / VOXEL))}
     touching = {}
     for cx, cy in cells:
-        for corner in ((cx, cy), (cx + 1, cy), (cx, cy + 1), (cx + 1, cy + 1)):
-            touching[corner] = touching.get(corner, 0) + 1
-    return np.array(sorted(c for c, n in touching.items() if n == 1), dtype=float).reshape(-1, 2) * VOXEL
+        for dx in (0, 1):
+            for dy in (0, 1):
+                touching.setdefault((cx + dx, cy + dy), []).append((1 - 2 * dx, 1 - 2 * dy))   # towards the cell
+    corners = sorted((c, towards[0]) for c, towards in touching.items() if len(towards) == 1)
+    at = np.array([c for c, _ in corners], dtype=float).reshape(-1, 2)
+    sign = np.array([s for _, s in corners], dtype=float).reshape(-1, 2)
+    ends = np.stack([at + sign * (1, 0), at + sign * (0, 1)], axis=1)
+    return at * VOXEL, ends * VOXEL
+
+
+def _crossed_by(a: np.ndarray, e: np.ndarray, p: np.ndarray, q: np.ndarray, valid=True) -> np.ndarray:
+    """(h, 4) bool: which edges of each voxel (starts ``a`` (h, 4, 2), vectors ``e``) one of the segments
+    from ``p`` (h, 2), a point inside the voxel, to ``q`` (h, m, 2; those ``valid`` (h, m)) crosses, with
+    ``q`` beyond that edge: the edges the point's own edges leave the voxel through."""
+    def side(u, v):                                             # cross products, broadcast
+        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+    # q beyond edge k's line (p is inside all four), and edge k's ends on both sides of p -> q
+    pq = q - p[:, None, :]                                      # (h, m, 2)
+    beyond = side(e[:, None], q[:, :, None] - a[:, None]) > 0                                # (h, m, 4)
+    rel_a = a[:, None] - p[:, None, None]                                                    # (h, 1, 4, 2)
+    ends = side(pq[:, :, None], rel_a) * side(pq[:, :, None], rel_a + e[:, None]) < 0       # (h, m, 4)
+    return (beyond & ends & np.asarray(valid)[..., None]).any(1)
 
 
 class ObjectSurface:

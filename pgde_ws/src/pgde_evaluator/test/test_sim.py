@@ -188,11 +188,39 @@ def test_self_contact_pushes_back_through_the_edge_a_point_came_in_by():
 
 
 def test_convex_corners_are_the_grid_corners_touching_one_terrain_voxel():
-    """A two-step staircase (as UpStepper's: the upper step rests on the lower one's end, empty beneath)."""
-    boxes = [(0.0, 0.0, 0.3, 0.1), (0.2, 0.1, 0.5, 0.2)]
-    corners = {tuple(c) for c in np.round(sim.convex_corners(boxes) / sim.VOXEL).astype(int).tolist()}
-    assert corners == {(0, 0), (0, 1), (3, 0), (2, 2), (5, 1), (5, 2)}
-    assert sim.convex_corners([]).shape == (0, 2)
+    """A two-step staircase (as UpStepper's: the upper step rests on the lower one's end, empty beneath);
+    each corner comes with the far ends of its two terrain edges."""
+    at, ends = sim.convex_corners([(0.0, 0.0, 0.3, 0.1), (0.2, 0.1, 0.5, 0.2)])
+    corners = dict(zip(map(tuple, np.rint(at / sim.VOXEL).astype(int).tolist()), np.rint(ends / sim.VOXEL).astype(int).tolist()))
+    assert set(corners) == {(0, 0), (0, 1), (3, 0), (2, 2), (5, 1), (5, 2)}
+    assert corners[(2, 2)] == [[3, 2], [2, 1]]              # the upper step's top-left: right and down
+    at, ends = sim.convex_corners([])
+    assert at.shape == (0, 2) and ends.shape == (0, 2, 2)
+
+
+def test_a_terrain_corner_pushes_the_robot_voxel_off_through_the_edge_it_came_in_by():
+    """A ledge's corner (its terrain to the lower left) 0.005 from a voxel's right side and 0.03 above its
+    bottom: the bottom edge, which the corner's downward edge crosses, goes up to it (not the nearer right
+    side: the corner did not come in there), and its velocity onto the corner reverses by the restitution."""
+    mesh = sim.build_mesh(np.array([[SOFT]]), (0.0, 0.0))           # one voxel, x and y 0-0.1
+    soft = sim.SoftBody(mesh=mesh, sl=slice(0, len(mesh.points)), pinned=np.zeros(len(mesh.points), bool),
+                        dyn_index=np.arange(len(mesh.points)))
+    corner = np.array([[0.095, 0.03]])
+    contact = sim.TerrainCorners(soft, (corner, corner[:, None, :] + [[(-0.1, 0.0), (0.0, -0.1)]]), restitution=0.5)
+    state = np.zeros((len(mesh.points), 4))
+    state[:, :2] = mesh.points
+    bottom = np.flatnonzero(np.isclose(mesh.points[:, 1], 0.0))
+    state[bottom, 3] = -1.0                                          # moving down onto the corner
+    contact.prepare(state[:, :2])
+    before = state.copy()
+    assert contact.apply(state)
+    np.testing.assert_allclose(state[bottom, 1], 0.03)
+    np.testing.assert_allclose(state[bottom, 3], 0.5)
+    np.testing.assert_array_equal(state[bottom, 0], before[bottom, 0])
+    top = np.setdiff1d(np.arange(len(mesh.points)), bottom)
+    np.testing.assert_array_equal(state[top], before[top])
+    contact.prepare(state[:, :2])
+    assert not contact.apply(state)                                  # on the edge now: nothing inside
 
 
 def test_a_terrain_corner_holds_up_the_robot_voxel_over_it():
