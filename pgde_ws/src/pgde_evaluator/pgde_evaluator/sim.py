@@ -480,18 +480,21 @@ class TerrainCorners:
         return True
 
 
-def convex_corners(boxes) -> tuple:
+def convex_corners(boxes, covered=()) -> tuple:
     """The terrain's convex corners: the voxel corners of the fixed terrain ``boxes`` (world units, on the
-    voxel grid) that touch exactly one of its voxels, (M, 2); and for each the far ends of its two terrain
-    edges, along the sides of that voxel, (M, 2, 2)."""
+    voxel grid) that touch exactly one of its voxels and none of the ``covered`` cells ((x, y) in voxels:
+    simulated voxels beside the terrain, whose surface such a corner is flush with, as BridgeWalker's
+    pillar tops are with its deck), (M, 2); and for each the far ends of its two terrain edges, along the
+    sides of that voxel, (M, 2, 2)."""
+    def corners_of(cells):
+        return [((cx + dx, cy + dy), (1 - 2 * dx, 1 - 2 * dy)) for cx, cy in cells for dx in (0, 1) for dy in (0, 1)]
     cells = {(cx, cy) for x0, y0, x1, y1 in boxes
              for cx in range(round(x0 / VOXEL), round(x1 / VOXEL)) for cy in range(round(y0 / VOXEL), round(y1 / VOXEL))}
-    touching = {}
-    for cx, cy in cells:
-        for dx in (0, 1):
-            for dy in (0, 1):
-                touching.setdefault((cx + dx, cy + dy), []).append((1 - 2 * dx, 1 - 2 * dy))   # towards the cell
-    corners = sorted((c, towards[0]) for c, towards in touching.items() if len(towards) == 1)
+    touching = {}                         # grid corner -> directions towards the terrain voxels it touches
+    for corner, towards in corners_of(cells):
+        touching.setdefault(corner, []).append(towards)
+    flush = {corner for corner, _ in corners_of(covered)}
+    corners = sorted((c, towards[0]) for c, towards in touching.items() if len(towards) == 1 and c not in flush)
     at = np.array([c for c, _ in corners], dtype=float).reshape(-1, 2)
     sign = np.array([s for _, s in corners], dtype=float).reshape(-1, 2)
     ends = np.stack([at + sign * (1, 0), at + sign * (0, 1)], axis=1)
@@ -593,7 +596,8 @@ class World:
         self._act_matrix = mesh.act_matrix
         self._limits = EdgeLimits([self.robot, *self.objects])
         self._self_contact = SelfContact(self.robot, physics.contact_restitution)
-        self._terrain_corners = TerrainCorners(self.robot, convex_corners(terrain_boxes), physics.contact_restitution)
+        covered = [cell for soft in self.objects for cell in _cells(soft.mesh)]
+        self._terrain_corners = TerrainCorners(self.robot, convex_corners(terrain_boxes, covered), physics.contact_restitution)
         self._friction_rows = np.array(self._friction_rows, dtype=np.int64)
 
         self._state_batch = BodyBatch(pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY, 4)
@@ -765,6 +769,12 @@ _space_step = _cp.cpSpaceStep
 
 def _floor_friction(arbiter, space, data) -> None:
     arbiter.friction = FLOOR_FRICTION
+
+
+def _cells(mesh: Mesh) -> list:
+    """(x, y) in voxels of the grid cells a mesh's voxels occupy at their initial positions."""
+    lower_left = mesh.points[mesh.voxels[:, 3]]                           # corner 3: bottom-left
+    return [tuple(c) for c in np.rint(lower_left / VOXEL).astype(int).tolist()]
 
 
 def spring_damping(k, substep_dt: float, relax_time: float):

@@ -196,6 +196,17 @@ def test_convex_corners_are_the_grid_corners_touching_one_terrain_voxel():
     assert corners[(2, 2)] == [[3, 2], [2, 1]]              # the upper step's top-left: right and down
     at, ends = sim.convex_corners([])
     assert at.shape == (0, 2) and ends.shape == (0, 2, 2)
+    at, _ = sim.convex_corners([(0.0, 0.0, 0.3, 0.1), (0.2, 0.1, 0.5, 0.2)], covered=[(3, 0)])   # a soft voxel
+    assert {tuple(c) for c in np.rint(at / sim.VOXEL).astype(int).tolist()} == {(0, 0), (0, 1), (2, 2), (5, 1), (5, 2)}
+
+
+def test_bridgewalkers_pillar_tops_are_not_corners():
+    """The pillars' tops are flush with the soft deck beside them; as corners they kicked a robot voxel
+    apart on the deck sagging beside a pillar (random body 200 of the stability sweep: strain 1.2)."""
+    env = gymnasium.make('pgde/BridgeWalker-v0', body=np.full((2, 2), H_ACT)).unwrapped
+    env.reset(seed=0)
+    corners = np.rint(env.sim._terrain_corners.corners / sim.VOXEL).astype(int).tolist()
+    assert corners == [[0, 0], [0, 5], [60, 0], [60, 5]]              # the world's two ends only
 
 
 def test_a_terrain_corner_pushes_the_robot_voxel_off_through_the_edge_it_came_in_by():
