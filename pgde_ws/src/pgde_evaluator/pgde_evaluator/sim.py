@@ -80,6 +80,10 @@ FLOOR_FRICTION = 2.0
 # stay within +-25 %); one farther than this at the start of an env step cannot enter the voxel within the
 # step (a quarter voxel more: 8 m/s for 3 ms).  SelfContact tests only the nearer pairs.
 SELF_CONTACT_REACH = 0.125
+# A terrain corner enters a robot voxel by a few hundredths of a voxel a substep; one found deeper (a voxel
+# turned round it) is pushed out by at most this much a substep, over several: all at once, a move of a whole
+# voxel tore the voxel's other edges (one random body of 1,000 on DownStepper-v0).
+CORNER_PUSH_LIMIT = 0.1 * VOXEL
 
 
 @dataclass(frozen=True)
@@ -469,7 +473,7 @@ class TerrainCorners:
         i, k, voxel = i[out], k[out], voxel[out]
         if not len(i):
             return False
-        d, e, length = depth[i, k], e[i, k], length[i, k]
+        d, e, length = np.minimum(depth[i, k], CORNER_PUSH_LIMIT), e[i, k], length[i, k]
         normal = np.stack([-e[:, 1], e[:, 0]], 1) / length[:, None]      # outwards
         edge_ends = (self.voxel_corners[voxel, k], self.voxel_corners[voxel, (k + 1) % 4])
         v_out = np.einsum('nj,nj->n', 0.5 * (vel[edge_ends[0]] + vel[edge_ends[1]]), normal)   # onto the corner
