@@ -209,29 +209,46 @@ def test_bridgewalkers_pillar_tops_are_not_corners():
     assert corners == [[0, 0], [0, 5], [60, 0], [60, 5]]              # the world's two ends only
 
 
-def test_a_terrain_corner_pushes_the_robot_voxel_off_through_the_edge_it_came_in_by():
-    """A ledge's corner (its terrain to the lower left) 0.005 from a voxel's right side and 0.03 above its
-    bottom: the bottom edge, which the corner's downward edge crosses, goes up to it (not the nearer right
-    side: the corner did not come in there), and its velocity onto the corner reverses by the restitution."""
-    mesh = sim.build_mesh(np.array([[SOFT]]), (0.0, 0.0))           # one voxel, x and y 0-0.1
+def _one_voxel_and_a_corner(corner):
+    """TerrainCorners for one soft voxel (x and y 0-0.1) and a ledge's corner at ``corner`` whose terrain lies
+    to its lower left, with the voxel's state (its bottom edge moving down at 1)."""
+    mesh = sim.build_mesh(np.array([[SOFT]]), (0.0, 0.0))
     soft = sim.SoftBody(mesh=mesh, sl=slice(0, len(mesh.points)), pinned=np.zeros(len(mesh.points), bool),
                         dyn_index=np.arange(len(mesh.points)))
-    corner = np.array([[0.095, 0.03]])
-    contact = sim.TerrainCorners(soft, (corner, corner[:, None, :] + [[(-0.1, 0.0), (0.0, -0.1)]]), restitution=0.5)
+    at = np.array([corner])
+    contact = sim.TerrainCorners(soft, (at, at[:, None, :] + [[(-0.1, 0.0), (0.0, -0.1)]]), restitution=0.5)
     state = np.zeros((len(mesh.points), 4))
     state[:, :2] = mesh.points
     bottom = np.flatnonzero(np.isclose(mesh.points[:, 1], 0.0))
-    state[bottom, 3] = -1.0                                          # moving down onto the corner
+    state[bottom, 3] = -1.0
     contact.prepare(state[:, :2])
+    return contact, state, bottom
+
+
+def test_a_terrain_corner_pushes_the_robot_voxel_off_through_the_edge_it_came_in_by():
+    """The corner 0.005 from the voxel's right side and 0.008 above its bottom: the bottom edge, which the
+    corner's downward terrain edge crosses, goes up to it (not the nearer right side: the corner did not
+    come in there), and its velocity onto the corner reverses by the restitution."""
+    contact, state, bottom = _one_voxel_and_a_corner((0.095, 0.008))
     before = state.copy()
     assert contact.apply(state)
-    np.testing.assert_allclose(state[bottom, 1], 0.03)
+    np.testing.assert_allclose(state[bottom, 1], 0.008)
     np.testing.assert_allclose(state[bottom, 3], 0.5)
     np.testing.assert_array_equal(state[bottom, 0], before[bottom, 0])
-    top = np.setdiff1d(np.arange(len(mesh.points)), bottom)
+    top = np.setdiff1d(np.arange(len(state)), bottom)
     np.testing.assert_array_equal(state[top], before[top])
     contact.prepare(state[:, :2])
     assert not contact.apply(state)                                  # on the edge now: nothing inside
+
+
+def test_a_terrain_corner_deep_in_a_voxel_is_pushed_out_over_several_substeps():
+    """0.03 deep (a third of a voxel): a tenth of a voxel a substep, not all at once (that tore voxels)."""
+    contact, state, bottom = _one_voxel_and_a_corner((0.095, 0.03))
+    assert contact.apply(state)
+    np.testing.assert_allclose(state[bottom, 1], sim.CORNER_PUSH_LIMIT)
+    for _ in range(2):
+        assert contact.apply(state)
+    np.testing.assert_allclose(state[bottom, 1], 0.03)
 
 
 def test_a_terrain_corner_holds_up_the_robot_voxel_over_it():
