@@ -443,9 +443,12 @@ class TerrainCorners:
 
     def prepare(self, pos: np.ndarray) -> None:
         """This env step's candidate pairs: the corners within ``SELF_CONTACT_REACH`` of a voxel's centre."""
+        x = pos[:, 0]                     # the voxels' centres lie within the points' span: most steps end here
+        lo, hi = np.searchsorted(self.corners[:, 0], (x.min() - SELF_CONTACT_REACH, x.max() + SELF_CONTACT_REACH))
+        if lo == hi:
+            self._voxel = self._voxel[:0]
+            return
         centre = pos[self.voxel_corners].mean(1)
-        lo, hi = np.searchsorted(self.corners[:, 0], (centre[:, 0].min() - SELF_CONTACT_REACH,
-                                                      centre[:, 0].max() + SELF_CONTACT_REACH))
         near = self.corners[lo:hi]
         d = centre[:, None, :] - near[None]
         self._voxel, corner = np.nonzero(np.einsum('vmj,vmj->vm', d, d) < SELF_CONTACT_REACH ** 2)
