@@ -440,6 +440,7 @@ class TerrainCorners:
         order = np.argsort(at[:, 0], kind='stable')
         self.corners, self.corner_ends = at[order], ends[order]                        # sorted by x
         self._voxel, self._corner, self._ends = np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros((0, 2, 2))
+        self._starts = self._stops = np.zeros((0, 4), dtype=np.int64)     # see prepare
 
     def prepare(self, pos: np.ndarray) -> None:
         """This env step's candidate pairs: the corners within ``SELF_CONTACT_REACH`` of a voxel's centre."""
@@ -453,14 +454,16 @@ class TerrainCorners:
         d = centre[:, None, :] - near[None]
         self._voxel, corner = np.nonzero(np.einsum('vmj,vmj->vm', d, d) < SELF_CONTACT_REACH ** 2)
         self._corner, self._ends = near[corner], self.corner_ends[lo:hi][corner]
+        self._starts = self.voxel_corners[self._voxel]                     # edge k: corner k -> k + 1
+        self._stops = np.roll(self._starts, -1, axis=1)
 
     def apply(self, state: np.ndarray) -> bool:
         """Push the robot's voxels (``state`` changed in place) off the corners inside them; True if any was."""
         if not len(self._voxel):
             return False
         pos, vel = state[self.rows, :2], state[self.rows, 2:]
-        a = pos[self.voxel_corners[self._voxel]]                          # (n, 4, 2)
-        e = np.roll(a, -1, axis=1) - a                                    # edge k: corner k -> k + 1
+        a = pos[self._starts]                                             # (n, 4, 2)
+        e = pos[self._stops] - a
         rel = self._corner[:, None, :] - a
         inwards = e[..., 1] * rel[..., 0] - e[..., 0] * rel[..., 1]       # depth x length: > 0 inside
         hit = np.flatnonzero((inwards > 0).all(1))
