@@ -422,12 +422,13 @@ class TerrainCorners:
     bump's top) can get inside a robot voxel whose points are all outside the terrain; when one does, the
     voxel's nearest surface edge that one of the corner's two terrain edges crosses (the edge it came in by,
     as EvoGym picks it and as :class:`SelfContact` does) is pushed back off it, both of the edge's ends by
-    the whole depth (the terrain does not move), and their normal velocity towards the corner is reversed,
-    keeping ``restitution`` of it.
+    the whole depth (the terrain does not move; at most ``CORNER_PUSH_LIMIT`` a substep), and their normal
+    velocity towards the corner is reversed, keeping ``restitution`` of it.
 
     Without it a corner cuts into a robot voxel unopposed: a body hanging over a ledge folds round the
     edge and tips off, where EvoGym's corner holds the voxel's edge up.  (The corners along flat terrain
-    are left out: tested too, they ranked worse on the calibration part; docs/simulator.md.)  The candidate
+    are left out: tested too, they ranked worse on the calibration part; and so are those flush with a
+    simulated voxel beside them: :func:`convex_corners`, docs/simulator.md.)  The candidate
     (voxel, corner) pairs are found once per env step (:meth:`prepare`), as SelfContact's.
     """
 
