@@ -389,17 +389,10 @@ class SelfContact:
         if not len(hit):
             return False
         e = e.reshape(n, 4, 2)[hit]
-        length = np.sqrt(np.einsum('nkj,nkj->nk', e, e))
         voxel = self.pair_voxel[self._candidates[hit]]
         p = self.pair_point[self._candidates[hit]]
-        entered = self.surface[voxel] & self._crossed(pos, p, voxel, e)
-        depth = np.where(entered, inwards[hit] / length, np.inf)
-        k = depth.argmin(1)
-        i = np.arange(len(hit))
-        out = np.isfinite(depth[i, k])                          # a surface edge it came in by
-        i, k, voxel, p = i[out], k[out], voxel[out], p[out]
-        d = depth[i, k]
-        normal = np.stack([-e[i, k, 1], e[i, k, 0]], 1) / length[i, k][:, None]   # outwards
+        i, k, d, normal = _exit_edges(inwards[hit], e, self.surface[voxel] & self._crossed(pos, p, voxel, e))
+        voxel, p = voxel[i], p[i]
         ea, eb = self.corners[voxel, k], self.corners[voxel, (k + 1) % 4]
         v_in = np.einsum('nj,nj->n', vel[p] - 0.5 * (vel[ea] + vel[eb]), normal)
         shove = (np.minimum(v_in, 0.0) * -(1.0 + self.restitution))[:, None] * normal
@@ -470,18 +463,12 @@ class TerrainCorners:
         hit = np.flatnonzero((inwards > 0).all(1))
         if not len(hit):
             return False
-        a, e, voxel = a[hit], e[hit], self._voxel[hit]
-        length = np.sqrt(np.einsum('nkj,nkj->nk', e, e))
-        entered = self.surface[voxel] & _crossed_by(a, e, self._corner[hit], self._ends[hit])
-        depth = np.where(entered, inwards[hit] / length, np.inf)
-        k = depth.argmin(1)
-        i = np.arange(len(hit))
-        out = np.isfinite(depth[i, k])
-        i, k, voxel = i[out], k[out], voxel[out]
+        e, voxel = e[hit], self._voxel[hit]
+        i, k, depth, normal = _exit_edges(inwards[hit], e,
+                                          self.surface[voxel] & _crossed_by(a[hit], e, self._corner[hit], self._ends[hit]))
         if not len(i):
             return False
-        d, e, length = np.minimum(depth[i, k], CORNER_PUSH_LIMIT), e[i, k], length[i, k]
-        normal = np.stack([-e[:, 1], e[:, 0]], 1) / length[:, None]      # outwards
+        d, voxel = np.minimum(depth, CORNER_PUSH_LIMIT), voxel[i]
         edge_ends = (self.voxel_corners[voxel, k], self.voxel_corners[voxel, (k + 1) % 4])
         v_out = np.einsum('nj,nj->n', 0.5 * (vel[edge_ends[0]] + vel[edge_ends[1]]), normal)   # onto the corner
         shove = (np.maximum(v_out, 0.0) * -(1.0 + self.restitution))[:, None] * normal
@@ -510,6 +497,18 @@ def convex_corners(boxes, covered=()) -> tuple:
     sign = np.array([s for _, s in corners], dtype=float).reshape(-1, 2)
     ends = np.stack([at + sign * (1, 0), at + sign * (0, 1)], axis=1)
     return at * VOXEL, ends * VOXEL
+
+
+def _exit_edges(inwards: np.ndarray, e: np.ndarray, entered: np.ndarray) -> tuple:
+    """Where a point inside a voxel leaves it: for (h, 4) ``inwards`` (depth x length of each edge, all > 0),
+    edge vectors ``e`` (h, 4, 2) and the edges it may leave by, ``entered`` (h, 4), the hits that have one
+    (indices ``i``), the least deep such edge ``k`` of each, its depth and its outward unit normal."""
+    length = np.sqrt(np.einsum('nkj,nkj->nk', e, e))
+    depth = np.where(entered, inwards / length, np.inf)
+    k = depth.argmin(1)
+    i = np.flatnonzero(np.isfinite(depth[np.arange(len(k)), k]))
+    k = k[i]
+    return i, k, depth[i, k], np.stack([-e[i, k, 1], e[i, k, 0]], 1) / length[i, k][:, None]
 
 
 def _crossed_by(a: np.ndarray, e: np.ndarray, p: np.ndarray, q: np.ndarray, valid=True) -> np.ndarray:
