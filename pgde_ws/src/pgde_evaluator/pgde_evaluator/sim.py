@@ -78,8 +78,9 @@ FLOOR_HALF_WIDTH = 1000.0   # EvoGym has a ground plane at y = 0 under every wor
 FLOOR_FRICTION = 2.0
 # A point inside a voxel is within 0.1 of the mean of its corners (0.071 for a square, edges and diagonals
 # stay within +-25 %); one farther than this at the start of an env step cannot enter the voxel within the
-# step (a quarter voxel more: 8 m/s for 3 ms).  SelfContact tests only the nearer pairs.
-SELF_CONTACT_REACH = 0.125
+# step (a quarter voxel more: 8 m/s for 3 ms, ``STEP_TRAVEL``).  SelfContact tests only the nearer pairs.
+STEP_TRAVEL = 0.025
+SELF_CONTACT_REACH = 0.1 + STEP_TRAVEL
 # A terrain corner enters a robot voxel by a few hundredths of a voxel a substep; one found deeper (a voxel
 # turned round it) is pushed out by at most this much a substep, over several: all at once, a move of a whole
 # voxel tore the voxel's other edges (one random body of 1,000 on DownStepper-v0).
@@ -396,9 +397,9 @@ class SelfContact:
         ea, eb = self.corners[voxel, k], self.corners[voxel, (k + 1) % 4]
         v_in = np.einsum('nj,nj->n', vel[p] - 0.5 * (vel[ea] + vel[eb]), normal)
         shove = (np.minimum(v_in, 0.0) * -(1.0 + self.restitution))[:, None] * normal
-        for rows, share in ((p, 2.0 / 3.0), (ea, -1.0 / 3.0), (eb, -1.0 / 3.0)):  # unit masses: 2/3 to
-            np.add.at(pos, rows, share * d[:, None] * normal)                        # the point, 1/3 to each
-            np.add.at(vel, rows, share * shove)                                      # end of the edge
+        shares = (2.0 / 3.0, -1.0 / 3.0, -1.0 / 3.0)       # unit masses: 2/3 to the point, 1/3 to each end
+        _add_to_points(state[self.rows], (p, ea, eb),     # of the edge
+                       [share * d[:, None] * normal for share in shares], [share * shove for share in shares])
         return True
 
     def _crossed(self, pos, p, voxel, e):
@@ -430,6 +431,7 @@ class TerrainCorners:
         voxels = np.flatnonzero(surface.any(1))
         self.rows, self.restitution = soft.sl, restitution
         self.voxel_corners, self.surface = soft.mesh.voxels[voxels], surface[voxels]   # clockwise
+        self.voxel_edge_ends = np.roll(self.voxel_corners, -1, axis=1)                # edge k: corner k -> k + 1
         at, ends = corners
         order = np.argsort(at[:, 0], kind='stable')
         self.corners, self.corner_ends = at[order], ends[order]                        # sorted by x
@@ -437,19 +439,19 @@ class TerrainCorners:
         self._starts = self._stops = np.zeros((0, 4), dtype=np.int64)     # see prepare
 
     def prepare(self, pos: np.ndarray) -> None:
-        """This env step's candidate pairs: the corners within ``SELF_CONTACT_REACH`` of a voxel's centre."""
-        x = pos[:, 0]                     # the voxels' centres lie within the points' span: most steps end here
-        lo, hi = np.searchsorted(self.corners[:, 0], (x.min() - SELF_CONTACT_REACH, x.max() + SELF_CONTACT_REACH))
-        if lo == hi:
+        """This env step's candidate pairs: the corners within ``STEP_TRAVEL`` of the box round a voxel's
+        corners (a corner inside a voxel is inside that box, and nothing travels farther within a step)."""
+        low, high = pos.min(0) - STEP_TRAVEL, pos.max(0) + STEP_TRAVEL      # the same for the whole robot:
+        lo, hi = np.searchsorted(self.corners[:, 0], (low[0], high[0]))   # most steps end here
+        near = self.corners[lo:hi]
+        if not ((near[:, 1] > low[1]) & (near[:, 1] < high[1])).any():
             self._voxel = self._voxel[:0]
             return
-        centre = pos[self.voxel_corners].mean(1)
-        near = self.corners[lo:hi]
-        d = centre[:, None, :] - near[None]
-        self._voxel, corner = np.nonzero(np.einsum('vmj,vmj->vm', d, d) < SELF_CONTACT_REACH ** 2)
+        quads = pos[self.voxel_corners]                                    # (v, 4, 2)
+        low, high = quads.min(1)[:, None] - STEP_TRAVEL, quads.max(1)[:, None] + STEP_TRAVEL
+        self._voxel, corner = np.nonzero(((near > low) & (near < high)).all(2))
         self._corner, self._ends = near[corner], self.corner_ends[lo:hi][corner]
-        self._starts = self.voxel_corners[self._voxel]                     # edge k: corner k -> k + 1
-        self._stops = np.roll(self._starts, -1, axis=1)
+        self._starts, self._stops = self.voxel_corners[self._voxel], self.voxel_edge_ends[self._voxel]
 
     def apply(self, state: np.ndarray) -> bool:
         """Push the robot's voxels (``state`` changed in place) off the corners inside them; True if any was."""
@@ -472,9 +474,7 @@ class TerrainCorners:
         edge_ends = (self.voxel_corners[voxel, k], self.voxel_corners[voxel, (k + 1) % 4])
         v_out = np.einsum('nj,nj->n', 0.5 * (vel[edge_ends[0]] + vel[edge_ends[1]]), normal)   # onto the corner
         shove = (np.maximum(v_out, 0.0) * -(1.0 + self.restitution))[:, None] * normal
-        for rows in edge_ends:
-            np.add.at(pos, rows, -d[:, None] * normal)
-            np.add.at(vel, rows, shove)
+        _add_to_points(state[self.rows], edge_ends, (-d[:, None] * normal,) * 2, (shove,) * 2)
         return True
 
 
@@ -497,6 +497,13 @@ def convex_corners(boxes, covered=()) -> tuple:
     sign = np.array([s for _, s in corners], dtype=float).reshape(-1, 2)
     ends = np.stack([at + sign * (1, 0), at + sign * (0, 1)], axis=1)
     return at * VOXEL, ends * VOXEL
+
+
+def _add_to_points(block: np.ndarray, rows, moves, kicks) -> None:
+    """Add each ``moves`` (n, 2) to the positions and each ``kicks`` to the velocities of the points ``rows``
+    (n,) of ``block`` (rows x, y, vx, vy), in that order, repeated rows adding up: one ``np.add.at``, not
+    one per group and field, as its cost is mostly per call."""
+    np.add.at(block, np.concatenate(rows), np.concatenate([np.hstack(mk) for mk in zip(moves, kicks)]))
 
 
 def _exit_edges(inwards: np.ndarray, e: np.ndarray, entered: np.ndarray) -> tuple:

@@ -241,6 +241,14 @@ def test_a_terrain_corner_pushes_the_robot_voxel_off_through_the_edge_it_came_in
     assert not contact.apply(state)                                  # on the edge now: nothing inside
 
 
+def test_a_terrain_corner_is_a_candidate_within_a_steps_travel_of_a_voxel():
+    """The box round the voxel's corners grown by STEP_TRAVEL: a corner inside it is tested each substep,
+    one just beyond it is not (it cannot reach the voxel within the step)."""
+    for x, candidate in ((0.1 + 0.9 * sim.STEP_TRAVEL, True), (0.1 + 1.1 * sim.STEP_TRAVEL, False)):
+        contact, state, _ = _one_voxel_and_a_corner((x, 0.05))
+        assert (len(contact._voxel) == 1) is candidate, x
+
+
 def test_a_terrain_corner_deep_in_a_voxel_is_pushed_out_over_several_substeps():
     """0.03 deep (a third of a voxel): a tenth of a voxel a substep, not all at once (that tore voxels)."""
     contact, state, bottom = _one_voxel_and_a_corner((0.095, 0.03))
