@@ -422,7 +422,7 @@ class TerrainCorners:
     Without it a corner cuts into a robot voxel unopposed: a body hanging over a ledge folds round the
     edge and tips off, where EvoGym's corner holds the voxel's edge up.  (The corners along flat terrain
     are left out: tested too, they ranked worse on the calibration part; and so are those flush with a
-    simulated voxel beside them: :func:`convex_corners`, docs/simulator.md.)  The candidate
+    simulated voxel beside them or with the ground plane: :func:`convex_corners`, docs/simulator.md.)  The candidate
     (voxel, corner) pairs are found once per env step (:meth:`prepare`), as SelfContact's.
     """
 
@@ -480,10 +480,12 @@ class TerrainCorners:
 
 def convex_corners(boxes, covered=()) -> tuple:
     """The terrain's convex corners: the voxel corners of the fixed terrain ``boxes`` (world units, on the
-    voxel grid) that touch exactly one of its voxels and none of the ``covered`` cells ((x, y) in voxels:
+    voxel grid) that touch exactly one of its voxels, none of the ``covered`` cells ((x, y) in voxels:
     simulated voxels beside the terrain, whose surface such a corner is flush with, as BridgeWalker's
-    pillar tops are with its deck), (M, 2); and for each the far ends of its two terrain edges, along the
-    sides of that voxel, (M, 2, 2)."""
+    pillar tops are with its deck) and not the ground plane (the terrain's foot at each end of the world
+    is flush with the plane, and nothing comes at it from below; left in, it made candidate pairs of every
+    robot lying on the ground beside the terrain, and it moved calibrate's score by 0.002), (M, 2); and for
+    each the far ends of its two terrain edges, along the sides of that voxel, (M, 2, 2)."""
     def corners_of(cells):
         return [((cx + dx, cy + dy), (1 - 2 * dx, 1 - 2 * dy)) for cx, cy in cells for dx in (0, 1) for dy in (0, 1)]
     cells = {(cx, cy) for x0, y0, x1, y1 in boxes
@@ -492,7 +494,8 @@ def convex_corners(boxes, covered=()) -> tuple:
     for corner, towards in corners_of(cells):
         touching.setdefault(corner, []).append(towards)
     flush = {corner for corner, _ in corners_of(covered)}
-    corners = sorted((c, towards[0]) for c, towards in touching.items() if len(towards) == 1 and c not in flush)
+    corners = sorted((c, towards[0]) for c, towards in touching.items()
+                     if len(towards) == 1 and c not in flush and c[1] > 0)
     at = np.array([c for c, _ in corners], dtype=float).reshape(-1, 2)
     sign = np.array([s for _, s in corners], dtype=float).reshape(-1, 2)
     ends = np.stack([at + sign * (1, 0), at + sign * (0, 1)], axis=1)

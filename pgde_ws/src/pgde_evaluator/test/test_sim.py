@@ -189,15 +189,16 @@ def test_self_contact_pushes_back_through_the_edge_a_point_came_in_by():
 
 def test_convex_corners_are_the_grid_corners_touching_one_terrain_voxel():
     """A two-step staircase (as UpStepper's: the upper step rests on the lower one's end, empty beneath);
-    each corner comes with the far ends of its two terrain edges."""
+    each corner comes with the far ends of its two terrain edges.  Those on the ground plane, (0, 0) and
+    (3, 0), are flush with it and left out."""
     at, ends = sim.convex_corners([(0.0, 0.0, 0.3, 0.1), (0.2, 0.1, 0.5, 0.2)])
     corners = dict(zip(map(tuple, np.rint(at / sim.VOXEL).astype(int).tolist()), np.rint(ends / sim.VOXEL).astype(int).tolist()))
-    assert set(corners) == {(0, 0), (0, 1), (3, 0), (2, 2), (5, 1), (5, 2)}
+    assert set(corners) == {(0, 1), (2, 2), (5, 1), (5, 2)}
     assert corners[(2, 2)] == [[3, 2], [2, 1]]              # the upper step's top-left: right and down
     at, ends = sim.convex_corners([])
     assert at.shape == (0, 2) and ends.shape == (0, 2, 2)
-    at, _ = sim.convex_corners([(0.0, 0.0, 0.3, 0.1), (0.2, 0.1, 0.5, 0.2)], covered=[(3, 0)])   # a soft voxel
-    assert {tuple(c) for c in np.rint(at / sim.VOXEL).astype(int).tolist()} == {(0, 0), (0, 1), (2, 2), (5, 1), (5, 2)}
+    at, _ = sim.convex_corners([(0.0, 0.0, 0.3, 0.1), (0.2, 0.1, 0.5, 0.2)], covered=[(5, 1)])   # a soft voxel
+    assert {tuple(c) for c in np.rint(at / sim.VOXEL).astype(int).tolist()} == {(0, 1), (2, 2)}
 
 
 def test_bridgewalkers_pillar_tops_are_not_corners():
@@ -206,7 +207,7 @@ def test_bridgewalkers_pillar_tops_are_not_corners():
     env = gymnasium.make('pgde/BridgeWalker-v0', body=np.full((2, 2), H_ACT)).unwrapped
     env.reset(seed=0)
     corners = np.rint(env.sim._terrain_corners.corners / sim.VOXEL).astype(int).tolist()
-    assert corners == [[0, 0], [0, 5], [60, 0], [60, 5]]              # the world's two ends only
+    assert corners == [[0, 5], [60, 5]]              # the tops of the world's two ends only
 
 
 def _one_voxel_and_a_corner(corner):
