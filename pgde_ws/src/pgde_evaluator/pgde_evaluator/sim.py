@@ -23,9 +23,10 @@ Model (what EvoGym computes, shared/calibration/README.md; measured against EvoG
   terrain corner inside a robot voxel pushes the voxel's edge off it (:class:`TerrainCorners`).
 
 Route: every point mass is a pymunk ``Body`` (infinite moment: points do not spin) carrying a
-``Circle`` for contacts; Chipmunk's C solver does the springs and contacts of each substep, numpy
-the travel limits and the robot's self-contact after it (every body's position and velocity read with
-one batch call, written back with one when something moved); once per env step Python sets the
+``Circle`` for contacts; Chipmunk's C solver does the springs and contacts of each substep, loops
+compiled with numba (:mod:`kernels`) the travel limits, the robot's self-contact and the terrain's
+corners after it (every body's position and velocity read with one batch call, written back with one
+when something moved); once per env step Python sets the
 actuated rest lengths and every point's friction, and reads all positions/velocities.
 
 Contacts: a point's circle has a small radius ``Physics.point_radius`` (a circle rounds every corner it
@@ -51,6 +52,8 @@ import pymunk.batch
 from pymunk._chipmunk_cffi import lib as _cp
 
 from pgde_core import H_ACT, RIGID, SOFT, V_ACT
+
+from . import kernels
 
 # ---- constants (each in one place; EvoGym's value where it has one) -----------------------------------
 VOXEL = 0.1                 # EvoGym: one voxel is 0.1 long
@@ -285,42 +288,31 @@ class EdgeLimits:
     of its excess.  Positions only: the velocities are left as they are, as in EvoGym (which does the
     rigid edges in a second pass, one edge after the other; here all go in one simultaneous pass, and a
     point at several edges past their limits takes the mean of their moves: their sum overshoots at our
-    longer substep and blows a rigid cluster apart).  Per mesh, ``incidence`` (edges x moving points:
-    +1 at an edge's first end, -1 at its second) turns positions into edge vectors and edge shifts into
-    point moves, one product each.
+    longer substep and blows a rigid cluster apart).  All meshes' edges are in one list: their two ends'
+    rows in the state arrays (-1 for a pinned end, at its fixed position), and each edge's bounds and
+    share; :func:`kernels.limits` does the pass.
     """
 
     def __init__(self, meshes):
-        self.parts = []                   # per mesh: rows, incidence, its transpose, |transpose|, pinned term,
-        for soft in meshes:               # low and high lengths, half share
-            mesh, moving = soft.mesh, ~soft.pinned
-            keep = moving[mesh.springs].any(1)
+        ends, fixed, low, high, share = [np.zeros((0, 2), dtype=np.int64)], [np.zeros((0, 2, 2))], [], [], []
+        for soft in meshes:
+            mesh = soft.mesh
+            keep = (~soft.pinned[mesh.springs]).any(1)           # both ends pinned: nothing to do
             springs, rest, rigid = mesh.springs[keep], mesh.rest[keep], mesh.limit[keep] < SOFT_LIMIT
-            signed = np.zeros((len(springs), len(mesh.points)))
-            signed[np.arange(len(springs)), springs[:, 0]] = 1.0
-            signed[np.arange(len(springs)), springs[:, 1]] = -1.0
             limit = np.where(rigid, TRAVEL_LIMIT[RIGID], SOFT_LIMIT)
-            incidence = signed[:, moving]
-            self.parts.append((
-                soft.sl, incidence, incidence.T.copy(), np.abs(incidence.T),
-                signed[:, ~moving] @ mesh.points[~moving] if not moving.all() else None,   # pinned ends' share
-                rest * (1 - limit), rest * (1 + limit), 0.5 * np.where(rigid, 1.0, LIMIT_CORRECTION)))
+            ends.append(np.where(soft.pinned, -1, soft.dyn_index)[springs])
+            fixed.append(mesh.points[springs])
+            low.append(rest * (1 - limit))
+            high.append(rest * (1 + limit))
+            share.append(0.5 * np.where(rigid, 1.0, LIMIT_CORRECTION))
+        self.ends, self.fixed = np.concatenate(ends), np.concatenate(fixed)
+        self.low, self.high, self.half_share = (np.concatenate([np.zeros(0), *x]) for x in (low, high, share))
+        n_rows = max((soft.sl.stop for soft in meshes), default=0)
+        self._move, self._count = np.zeros((n_rows, 2)), np.zeros(n_rows)      # the kernel's scratch
 
     def apply(self, state: np.ndarray) -> bool:
         """Move the points of ``state`` (rows x, y, vx, vy of every body, changed in place); True if any moved."""
-        moved = False
-        for rows, incidence, moves, touches, pinned_term, low, high, half_share in self.parts:
-            pos = state[rows, :2]         # a view: moves land in ``state``
-            d = incidence @ pos
-            if pinned_term is not None:
-                d += pinned_term
-            length = np.sqrt(np.einsum('ij,ij->i', d, d))
-            excess = length - _clip(length, low, high)
-            if excess.any():
-                shared = np.maximum(touches @ (excess != 0.0), 1.0)
-                pos -= (moves @ (d * (half_share * excess / length)[:, None])) / shared[:, None]
-                moved = True
-        return moved
+        return kernels.limits(state, self.ends, self.fixed, self.low, self.high, self.half_share, self._move, self._count)
 
 
 class SelfContact:
@@ -334,7 +326,7 @@ class SelfContact:
     removing the whole depth in one substep and reflecting the velocity is that spring's effect over our
     1-ms substep.  The (point, voxel) pairs that can meet within an env step are found at its start
     (:meth:`prepare`: the point within ``SELF_CONTACT_REACH`` of the voxel's centre); each substep
-    tests only those, with two small matrix products, and one without any does nothing.
+    tests only those (:func:`kernels.self_contact`), and one without any does nothing.
     """
 
     def __init__(self, soft: SoftBody, restitution: float):
@@ -344,70 +336,30 @@ class SelfContact:
         voxels = np.flatnonzero(self.surface.any(1))
         points = np.unique(mesh.voxels[voxels])
         pairs = np.array([(p, v) for v in voxels for p in points if p not in mesh.voxels[v]], dtype=np.int64)
-        self.pair_point, self.pair_voxel = pairs.reshape(-1, 2).T
-        n_points = len(mesh.points)
-        self._to_centre = np.zeros((len(pairs), n_points))      # positions -> point minus voxel centre
-        self._to_centre[np.arange(len(pairs)), self.pair_point] = 1.0
-        np.add.at(self._to_centre, (np.arange(len(pairs))[:, None], self.corners[self.pair_voxel]), -0.25)
+        self.pair_point, self.pair_voxel = np.ascontiguousarray(pairs.reshape(-1, 2).T)
         # each point's neighbours along its voxels' edges (-1: none), for the edges a point came in by
-        around = [set() for _ in range(n_points)]
+        around = [set() for _ in range(len(mesh.points))]
         for corners in mesh.voxels.tolist():
             for k, c in enumerate(corners):
                 around[c].update((corners[k - 1], corners[(k + 1) % 4]))
-        self.neighbours = np.full((n_points, max(map(len, around), default=0)), -1, dtype=np.int64)
+        self.neighbours = np.full((len(mesh.points), max(map(len, around), default=0)), -1, dtype=np.int64)
         for c, others in enumerate(around):
             self.neighbours[c, :len(others)] = sorted(others)
-        self._candidates = np.zeros(0, dtype=np.int64)
-        self._edges = self._relative = None     # per env step with candidates: see prepare
+        self._found = np.zeros(len(pairs), dtype=np.int64)
+        self.candidates = self._found[:0]          # this env step's pairs (indices into pair_point)
 
     def prepare(self, pos: np.ndarray) -> None:
         """This env step's candidate pairs, from the robot's point positions ``pos`` (P, 2)."""
-        d = self._to_centre @ pos
-        self._candidates = np.flatnonzero(np.einsum('ij,ij->i', d, d) < SELF_CONTACT_REACH ** 2)
-        n = len(self._candidates)
-        if not n:
-            return
-        # rows 4i + k: edge k of candidate i's voxel, and its point relative to that edge's start
-        start = self.corners[self.pair_voxel[self._candidates]]
-        rows, first = np.arange(4 * n), start.ravel()
-        n_points = self._to_centre.shape[1]
-        self._edges = np.zeros((4 * n, n_points))
-        self._edges[rows, np.roll(start, -1, axis=1).ravel()] = 1.0
-        self._edges[rows, first] = -1.0
-        self._relative = np.zeros((4 * n, n_points))
-        self._relative[rows, np.repeat(self.pair_point[self._candidates], 4)] = 1.0
-        self._relative[rows, first] = -1.0
+        n = kernels.self_contact_candidates(pos, self.pair_point, self.pair_voxel, self.corners, SELF_CONTACT_REACH,
+                                            self._found)
+        self.candidates = self._found[:n]
 
     def apply(self, state: np.ndarray) -> bool:
         """Push out the points of ``state`` (changed in place) that are inside a voxel; True if any was."""
-        n = len(self._candidates)
-        if not n:
+        if not len(self.candidates):
             return False
-        pos, vel = state[self.rows, :2], state[self.rows, 2:]
-        e, rel = self._edges @ pos, self._relative @ pos
-        inwards = (e[:, 1] * rel[:, 0] - e[:, 0] * rel[:, 1]).reshape(n, 4)   # depth x length: > 0 inside
-        hit = np.flatnonzero((inwards > 0).all(1))
-        if not len(hit):
-            return False
-        e = e.reshape(n, 4, 2)[hit]
-        voxel = self.pair_voxel[self._candidates[hit]]
-        p = self.pair_point[self._candidates[hit]]
-        i, k, d, normal = _exit_edges(inwards[hit], e, self.surface[voxel] & self._crossed(pos, p, voxel, e))
-        voxel, p = voxel[i], p[i]
-        ea, eb = self.corners[voxel, k], self.corners[voxel, (k + 1) % 4]
-        v_in = np.einsum('nj,nj->n', vel[p] - 0.5 * (vel[ea] + vel[eb]), normal)
-        shove = (np.minimum(v_in, 0.0) * -(1.0 + self.restitution))[:, None] * normal
-        shares = (2.0 / 3.0, -1.0 / 3.0, -1.0 / 3.0)       # unit masses: 2/3 to the point, 1/3 to each end
-        _add_to_points(state[self.rows], (p, ea, eb),     # of the edge
-                       [share * d[:, None] * normal for share in shares], [share * shove for share in shares])
-        return True
-
-    def _crossed(self, pos, p, voxel, e):
-        """(h, 4) bool: which of each voxel's edges (vectors ``e``) one of the point's own edges crosses, as
-        EvoGym picks the edges to push out through: those a point came in by, never the far side of the
-        voxel (that pushed a point right through it and tore edges)."""
-        q = self.neighbours[p]                                  # (h, m): the point's own edges p -> q
-        return _crossed_by(pos[self.corners[voxel]], e, pos[p], pos[q], q >= 0)
+        return kernels.self_contact(state[self.rows], self.candidates, self.pair_point, self.pair_voxel,
+                                    self.corners, self.surface, self.neighbours, self.restitution)
 
 
 class TerrainCorners:
@@ -431,51 +383,26 @@ class TerrainCorners:
         voxels = np.flatnonzero(surface.any(1))
         self.rows, self.restitution = soft.sl, restitution
         self.voxel_corners, self.surface = soft.mesh.voxels[voxels], surface[voxels]   # clockwise
-        self.voxel_edge_ends = np.roll(self.voxel_corners, -1, axis=1)                # edge k: corner k -> k + 1
         at, ends = corners
         order = np.argsort(at[:, 0], kind='stable')
         self.corners, self.corner_ends = at[order], ends[order]                        # sorted by x
-        self._voxel, self._corner, self._ends = np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros((0, 2, 2))
-        self._starts = self._stops = np.zeros((0, 4), dtype=np.int64)     # see prepare
+        most = len(voxels) * len(at)
+        self._found_voxel, self._found_corner = np.zeros(most, dtype=np.int64), np.zeros(most, dtype=np.int64)
+        self.voxel = self.corner = self._found_voxel[:0]      # this env step's pairs: voxel and corner indices
 
     def prepare(self, pos: np.ndarray) -> None:
         """This env step's candidate pairs: the corners within ``STEP_TRAVEL`` of the box round a voxel's
         corners (a corner inside a voxel is inside that box, and nothing travels farther within a step)."""
-        low, high = pos.min(0) - STEP_TRAVEL, pos.max(0) + STEP_TRAVEL      # the same for the whole robot:
-        lo, hi = np.searchsorted(self.corners[:, 0], (low[0], high[0]))   # most steps end here
-        near = self.corners[lo:hi]
-        if not ((near[:, 1] > low[1]) & (near[:, 1] < high[1])).any():
-            self._voxel = self._voxel[:0]
-            return
-        quads = pos[self.voxel_corners]                                    # (v, 4, 2)
-        low, high = quads.min(1)[:, None] - STEP_TRAVEL, quads.max(1)[:, None] + STEP_TRAVEL
-        self._voxel, corner = np.nonzero(((near > low) & (near < high)).all(2))
-        self._corner, self._ends = near[corner], self.corner_ends[lo:hi][corner]
-        self._starts, self._stops = self.voxel_corners[self._voxel], self.voxel_edge_ends[self._voxel]
+        n = kernels.terrain_candidates(pos, self.voxel_corners, self.corners, STEP_TRAVEL, self._found_voxel,
+                                       self._found_corner)
+        self.voxel, self.corner = self._found_voxel[:n], self._found_corner[:n]
 
     def apply(self, state: np.ndarray) -> bool:
         """Push the robot's voxels (``state`` changed in place) off the corners inside them; True if any was."""
-        if not len(self._voxel):
+        if not len(self.voxel):
             return False
-        pos, vel = state[self.rows, :2], state[self.rows, 2:]
-        a = pos[self._starts]                                             # (n, 4, 2)
-        e = pos[self._stops] - a
-        rel = self._corner[:, None, :] - a
-        inwards = e[..., 1] * rel[..., 0] - e[..., 0] * rel[..., 1]       # depth x length: > 0 inside
-        hit = np.flatnonzero((inwards > 0).all(1))
-        if not len(hit):
-            return False
-        e, voxel = e[hit], self._voxel[hit]
-        i, k, depth, normal = _exit_edges(inwards[hit], e,
-                                          self.surface[voxel] & _crossed_by(a[hit], e, self._corner[hit], self._ends[hit]))
-        if not len(i):
-            return False
-        d, voxel = np.minimum(depth, CORNER_PUSH_LIMIT), voxel[i]
-        edge_ends = (self.voxel_corners[voxel, k], self.voxel_corners[voxel, (k + 1) % 4])
-        v_out = np.einsum('nj,nj->n', 0.5 * (vel[edge_ends[0]] + vel[edge_ends[1]]), normal)   # onto the corner
-        shove = (np.maximum(v_out, 0.0) * -(1.0 + self.restitution))[:, None] * normal
-        _add_to_points(state[self.rows], edge_ends, (-d[:, None] * normal,) * 2, (shove,) * 2)
-        return True
+        return kernels.terrain_corners(state[self.rows], self.voxel, self.corner, self.corners, self.corner_ends,
+                                       self.voxel_corners, self.surface, self.restitution, CORNER_PUSH_LIMIT)
 
 
 def convex_corners(boxes, covered=()) -> tuple:
@@ -500,39 +427,6 @@ def convex_corners(boxes, covered=()) -> tuple:
     sign = np.array([s for _, s in corners], dtype=float).reshape(-1, 2)
     ends = np.stack([at + sign * (1, 0), at + sign * (0, 1)], axis=1)
     return at * VOXEL, ends * VOXEL
-
-
-def _add_to_points(block: np.ndarray, rows, moves, kicks) -> None:
-    """Add each ``moves`` (n, 2) to the positions and each ``kicks`` to the velocities of the points ``rows``
-    (n,) of ``block`` (rows x, y, vx, vy), in that order, repeated rows adding up: one ``np.add.at``, not
-    one per group and field, as its cost is mostly per call."""
-    np.add.at(block, np.concatenate(rows), np.concatenate([np.hstack(mk) for mk in zip(moves, kicks)]))
-
-
-def _exit_edges(inwards: np.ndarray, e: np.ndarray, entered: np.ndarray) -> tuple:
-    """Where a point inside a voxel leaves it: for (h, 4) ``inwards`` (depth x length of each edge, all > 0),
-    edge vectors ``e`` (h, 4, 2) and the edges it may leave by, ``entered`` (h, 4), the hits that have one
-    (indices ``i``), the least deep such edge ``k`` of each, its depth and its outward unit normal."""
-    length = np.sqrt(np.einsum('nkj,nkj->nk', e, e))
-    depth = np.where(entered, inwards / length, np.inf)
-    k = depth.argmin(1)
-    i = np.flatnonzero(np.isfinite(depth[np.arange(len(k)), k]))
-    k = k[i]
-    return i, k, depth[i, k], np.stack([-e[i, k, 1], e[i, k, 0]], 1) / length[i, k][:, None]
-
-
-def _crossed_by(a: np.ndarray, e: np.ndarray, p: np.ndarray, q: np.ndarray, valid=True) -> np.ndarray:
-    """(h, 4) bool: which edges of each voxel (starts ``a`` (h, 4, 2), vectors ``e``) one of the segments
-    from ``p`` (h, 2), a point inside the voxel, to ``q`` (h, m, 2; those ``valid`` (h, m)) crosses, with
-    ``q`` beyond that edge: the edges the point's own edges leave the voxel through."""
-    def side(u, v):                                             # cross products, broadcast
-        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-    # q beyond edge k's line (p is inside all four), and edge k's ends on both sides of p -> q
-    pq = q - p[:, None, :]                                      # (h, m, 2)
-    beyond = side(e[:, None], q[:, :, None] - a[:, None]) > 0                                # (h, m, 4)
-    rel_a = a[:, None] - p[:, None, None]                                                    # (h, 1, 4, 2)
-    ends = side(pq[:, :, None], rel_a) * side(pq[:, :, None], rel_a + e[:, None]) < 0       # (h, m, 4)
-    return (beyond & ends & np.asarray(valid)[..., None]).any(1)
 
 
 class ObjectSurface:
@@ -781,7 +675,6 @@ class World:
 _set_rest_length = _cp.cpDampedSpringSetRestLength
 _set_friction = _cp.cpShapeSetFriction
 _set_endpoints = _cp.cpSegmentShapeSetEndpoints
-_clip = np._core.umath.clip              # the ufunc itself: np.clip's Python wrapper costs more on 100 values
 # Likewise Space.step's Python wrapper (body checks, post-step callbacks: none used here) costs more
 # than a small step itself; World calls pymunk's Space.step once, then Chipmunk's directly.
 _space_step = _cp.cpSpaceStep

@@ -247,7 +247,7 @@ def test_a_terrain_corner_is_a_candidate_within_a_steps_travel_of_a_voxel():
     one just beyond it is not (it cannot reach the voxel within the step)."""
     for x, candidate in ((0.1 + 0.9 * sim.STEP_TRAVEL, True), (0.1 + 1.1 * sim.STEP_TRAVEL, False)):
         contact, state, _ = _one_voxel_and_a_corner((x, 0.05))
-        assert (len(contact._voxel) == 1) is candidate, x
+        assert (len(contact.voxel) == 1) is candidate, x
 
 
 def test_a_terrain_corner_deep_in_a_voxel_is_pushed_out_over_several_substeps():

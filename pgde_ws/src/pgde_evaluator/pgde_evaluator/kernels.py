@@ -1,0 +1,211 @@
+"""The loops that run after every Chipmunk substep (sim.EdgeLimits, SelfContact, TerrainCorners), compiled
+with numba.
+
+Each substep touches a few hundred numbers; in numpy that is a dozen or more calls of ~1 us each per rule,
+most of an env step's time, so the rules are written here as plain loops over edges and (point, voxel)
+pairs.  The classes in sim.py hold the data and say what each rule means; these functions only compute it.
+Sums run in a fixed order (edge by edge, pair by pair), so a result does not depend on the BLAS build.
+``cache=True``: compiled once per install (a few seconds), then loaded.
+
+Conventions: ``block`` is the robot's (or a mesh's) rows of the state array, x, y, vx, vy per point,
+changed in place; a voxel's corners are clockwise, edge k runs from corner k to corner k + 1, and
+"inwards" of a point and an edge is (point - start) x edge, > 0 when the point is on the voxel's side.
+"""
+
+import numba
+import numpy as np
+
+_jit = numba.njit(cache=True)
+
+
+@_jit
+def limits(state, ends, fixed, low, high, half_share, move, count):
+    """EdgeLimits: every edge (point rows ``ends`` (E, 2), -1 for a pinned end at ``fixed`` (E, 2, 2))
+    longer than ``high`` or shorter than ``low`` has its ends moved towards or away from each other by
+    ``half_share`` of the excess each; a point at several such edges takes the mean of their moves.
+    ``move`` (N, 2) and ``count`` (N,) are zeroed scratch, left zeroed.  True if any point moved."""
+    moved = False
+    for e in range(len(ends)):
+        i, j = ends[e, 0], ends[e, 1]
+        ax, ay = (state[i, 0], state[i, 1]) if i >= 0 else (fixed[e, 0, 0], fixed[e, 0, 1])
+        bx, by = (state[j, 0], state[j, 1]) if j >= 0 else (fixed[e, 1, 0], fixed[e, 1, 1])
+        dx, dy = ax - bx, ay - by
+        length = np.sqrt(dx * dx + dy * dy)
+        excess = length - min(max(length, low[e]), high[e])
+        if excess != 0.0:
+            f = half_share[e] * excess / length
+            if i >= 0:
+                move[i, 0] += dx * f
+                move[i, 1] += dy * f
+                count[i] += 1.0
+            if j >= 0:
+                move[j, 0] -= dx * f
+                move[j, 1] -= dy * f
+                count[j] += 1.0
+            moved = True
+    if moved:
+        for p in range(len(count)):
+            if count[p] > 0.0:
+                state[p, 0] -= move[p, 0] / count[p]
+                state[p, 1] -= move[p, 1] / count[p]
+                move[p, 0] = move[p, 1] = count[p] = 0.0
+    return moved
+
+
+@_jit
+def _side(ux, uy, vx, vy):
+    return ux * vy - uy * vx
+
+
+@_jit
+def _exit_edge(block, quad, px, py, qs, entered_by):
+    """Where a point (px, py) inside the voxel of corner rows ``quad`` leaves it: among the voxel's edges
+    allowed by ``entered_by`` (4,) that one of the segments from the point to the points ``qs`` (m, 2)
+    crosses, with that q beyond the edge (the edge the point came in by), the least deep.  Returns
+    (k, depth, normal x, normal y) with the outward unit normal, or k = -1 if the point is not inside
+    all four edges or no edge qualifies."""
+    best_k, best_depth, nx, ny = -1, np.inf, 0.0, 0.0
+    for k in range(4):
+        ax, ay = block[quad[k], 0], block[quad[k], 1]
+        ex, ey = block[quad[(k + 1) % 4], 0] - ax, block[quad[(k + 1) % 4], 1] - ay
+        inwards = ey * (px - ax) - ex * (py - ay)
+        if inwards <= 0.0:
+            return -1, 0.0, 0.0, 0.0
+        if not entered_by[k]:
+            continue
+        crossed = False
+        for m in range(len(qs)):
+            qx, qy = qs[m, 0], qs[m, 1]
+            beyond = _side(ex, ey, qx - ax, qy - ay) > 0.0
+            pqx, pqy = qx - px, qy - py
+            if beyond and _side(pqx, pqy, ax - px, ay - py) * _side(pqx, pqy, ax - px + ex, ay - py + ey) < 0.0:
+                crossed = True
+                break
+        if crossed:
+            length = np.sqrt(ex * ex + ey * ey)
+            depth = inwards / length
+            if depth < best_depth:
+                best_k, best_depth, nx, ny = k, depth, -ey / length, ex / length
+    return best_k, best_depth, nx, ny
+
+
+@_jit
+def self_contact_candidates(block, pair_point, pair_voxel, corners, reach, out):
+    """SelfContact.prepare: the (point, voxel) pairs whose point is within ``reach`` of the voxel's centre
+    (the mean of its corners), written to ``out``; returns how many."""
+    n = 0
+    for c in range(len(pair_point)):
+        p, quad = pair_point[c], corners[pair_voxel[c]]
+        dx = block[p, 0] - 0.25 * (block[quad[0], 0] + block[quad[1], 0] + block[quad[2], 0] + block[quad[3], 0])
+        dy = block[p, 1] - 0.25 * (block[quad[0], 1] + block[quad[1], 1] + block[quad[2], 1] + block[quad[3], 1])
+        if dx * dx + dy * dy < reach * reach:
+            out[n] = c
+            n += 1
+    return n
+
+
+@_jit
+def self_contact(block, candidates, pair_point, pair_voxel, corners, surface, neighbours, restitution):
+    """SelfContact.apply over the candidate pairs: each point inside a voxel goes out through the edge it came
+    in by, by 2/3 of the depth, the edge's ends back by 1/3 each (unit masses), and the normal velocity
+    between the point and the edge is reversed keeping ``restitution`` of it, shared the same way.  Every
+    hit is found on the positions before any push.  True if any point was pushed."""
+    hits = np.empty((len(candidates), 7))        # see _push
+    n = 0
+    for c in candidates:
+        p, v = pair_point[c], pair_voxel[c]
+        quad = corners[v]
+        qs = np.empty((neighbours.shape[1], 2))
+        m = 0
+        for q in neighbours[p]:
+            if q >= 0:
+                qs[m, 0], qs[m, 1] = block[q, 0], block[q, 1]
+                m += 1
+        k, depth, nx, ny = _exit_edge(block, quad, block[p, 0], block[p, 1], qs[:m], surface[v])
+        if k < 0:
+            continue
+        a, b = quad[k], quad[(k + 1) % 4]
+        v_in = ((block[p, 2] - 0.5 * (block[a, 2] + block[b, 2])) * nx
+                + (block[p, 3] - 0.5 * (block[a, 3] + block[b, 3])) * ny)
+        _record(hits, n, p, a, b, depth, min(v_in, 0.0) * -(1.0 + restitution), nx, ny)
+        n += 1
+    _push(block, hits[:n], (2.0 / 3.0, -1.0 / 3.0, -1.0 / 3.0))
+    return n > 0
+
+
+@_jit
+def terrain_candidates(block, voxel_corners, corners, travel, out_voxel, out_corner):
+    """TerrainCorners.prepare: the (voxel, corner) pairs, corners sorted by x, with the corner within
+    ``travel`` of the box round the voxel's corners (strictly), voxel by voxel; returns how many.  A first
+    test on the box round the whole robot ends most steps."""
+    lo_x, lo_y, hi_x, hi_y = np.inf, np.inf, -np.inf, -np.inf
+    for p in range(len(block)):
+        lo_x, hi_x = min(lo_x, block[p, 0]), max(hi_x, block[p, 0])
+        lo_y, hi_y = min(lo_y, block[p, 1]), max(hi_y, block[p, 1])
+    first = np.searchsorted(corners[:, 0], lo_x - travel)
+    last = np.searchsorted(corners[:, 0], hi_x + travel)
+    near = False
+    for c in range(first, last):
+        near |= lo_y - travel < corners[c, 1] < hi_y + travel
+    if not near:
+        return 0
+    n = 0
+    for v in range(len(voxel_corners)):
+        quad = voxel_corners[v]
+        lx, ly, hx, hy = np.inf, np.inf, -np.inf, -np.inf
+        for k in range(4):
+            x, y = block[quad[k], 0], block[quad[k], 1]
+            lx, hx, ly, hy = min(lx, x), max(hx, x), min(ly, y), max(hy, y)
+        for c in range(first, last):
+            if lx - travel < corners[c, 0] < hx + travel and ly - travel < corners[c, 1] < hy + travel:
+                out_voxel[n], out_corner[n] = v, c
+                n += 1
+    return n
+
+
+@_jit
+def terrain_corners(block, cand_voxel, cand_corner, corners, corner_ends, voxel_corners, surface, restitution,
+                    push_limit):
+    """TerrainCorners.apply over the candidate pairs: a corner inside a voxel pushes the edge it came in by
+    (one of the corner's two terrain edges crosses it) back off it, both ends by the depth (at most
+    ``push_limit``), and their mean normal velocity onto the corner is reversed keeping ``restitution`` of
+    it.  Every hit is found on the positions before any push.  True if any edge was pushed."""
+    hits = np.empty((len(cand_voxel), 7))        # see _push; no point moves here
+    n = 0
+    for h in range(len(cand_voxel)):
+        v, c = cand_voxel[h], cand_corner[h]
+        quad = voxel_corners[v]
+        k, depth, nx, ny = _exit_edge(block, quad, corners[c, 0], corners[c, 1], corner_ends[c], surface[v])
+        if k < 0:
+            continue
+        a, b = quad[k], quad[(k + 1) % 4]
+        v_out = 0.5 * (block[a, 2] + block[b, 2]) * nx + 0.5 * (block[a, 3] + block[b, 3]) * ny
+        _record(hits, n, -1, a, b, -min(depth, push_limit), max(v_out, 0.0) * -(1.0 + restitution), nx, ny)
+        n += 1
+    _push(block, hits[:n], (0.0, 1.0, 1.0))
+    return n > 0
+
+
+@_jit
+def _record(hits, n, point, start, end, move, kick, nx, ny):
+    hits[n, 0], hits[n, 1], hits[n, 2], hits[n, 3], hits[n, 4], hits[n, 5], hits[n, 6] = \
+        point, start, end, move, kick, nx, ny
+
+
+@_jit
+def _push(block, hits, shares):
+    """Apply ``hits`` (rows: point, edge start, edge end, move, kick, normal x, y): the point's position goes
+    by shares[0] x move along the normal and its velocity by shares[0] x kick, the edge's start by shares[1]
+    of them, its end by shares[2]; all the points first, then the starts, then the ends (repeated rows
+    adding up in that order)."""
+    for group in range(3):
+        share = shares[group]
+        if share == 0.0:
+            continue
+        for h in range(len(hits)):
+            row = int(hits[h, group])
+            d, shove, nx, ny = share * hits[h, 3], share * hits[h, 4], hits[h, 5], hits[h, 6]
+            block[row, 0] += d * nx
+            block[row, 1] += d * ny
+            block[row, 2] += shove * nx
+            block[row, 3] += shove * ny
