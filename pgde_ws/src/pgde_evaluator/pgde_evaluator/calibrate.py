@@ -34,7 +34,7 @@ SPACE = {
     'contact_slop': (5e-5, 2e-3, True),
     'contact_restitution': (0.0, 1.0, False),
 }
-SUBSTEP_CHOICES = (3, 4)
+SUBSTEP_CHOICES = (3, 4, 5, 6)     # more cost speed: 7 leaves speed_bot under 1.2x bench_sim's target
 
 
 def score(figures: dict) -> float:

@@ -94,7 +94,7 @@ CORNER_PUSH_LIMIT = 0.1 * VOXEL
 class Physics:
     """The free constants of the model, chosen on the calibration part of EvoGym's reference
     (docs/simulator.md: how, what each did to the agreement, and what ``calibrate`` found)."""
-    substeps: int = 3               # Chipmunk steps per env step (EvoGym: 30 RK4 steps of 1e-4 s); 4 ranks ~0.015 better at 0.8x the speed
+    substeps: int = 6               # Chipmunk steps per env step (EvoGym: 30 RK4 steps of 1e-4 s); calibrate's score 0.677 / 0.679 / 0.685 / 0.690 at 3 / 4 / 5 / 6; 7 leaves speed_bot under 1.2x bench_sim's target
     iterations: int = 8             # solver iterations: fewer let the sequential solver push symmetric bodies sideways
     k_soft: float = 3.0e5           # soft edge stiffness: EvoGym's 5e7 x 0.006, the share that pulls to the goal
     relax_time: float = 0.009       # s: a spring's gap closes with this time; EvoGym's rest-length reset gives ~9 ms
