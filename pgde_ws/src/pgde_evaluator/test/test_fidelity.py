@@ -13,8 +13,8 @@ from pgde_evaluator import bench_fidelity, calibrate, fidelity, sim
 REF = fidelity.load_reference()
 
 # The CI-sized check: Walker-v0, the first 24 bodies x 5 moving gaits (a few seconds).  At the shipped
-# constants these pairs measure rho_dx 0.85, rho_best_gait 0.84, scale 0.99 (with contact circles of
-# radius 0.035: 0.81 / 0.79 / 1.06; with circles between the
+# constants these pairs measure rho_dx 0.83, rho_best_gait 0.88, scale 1.00 (at 3 substeps 0.85 / 0.84 /
+# 0.99; with contact circles of radius 0.035: 0.81 / 0.79 / 1.06; with circles between the
 # robot's points for its self-contact: 0.70 / 0.75 / 1.10; with Chipmunk joints for the travel limits and
 # Coulomb friction 0.4: 0.57 / 0.76 / 0.97; the simulator before any calibration: rho_dx 0.41 on Walker's
 # calibration part, scale 0.59); the floors sit a little below, so that a change that breaks the physics
@@ -92,7 +92,7 @@ def test_ci_sized_fidelity_check():
 
 def test_symmetric_bodies_under_symmetric_gaits_stay_nearly_put():
     # solid_h_act, solid_v_act and checker_h_v under rowwave25 and sync25 (left-right symmetric):
-    # EvoGym moves them 1.4 voxels on average, ours 2.3 at the shipped constants (3.5 with contact circles
+    # EvoGym moves them 1.4 voxels on average, ours 0.84 at the shipped constants (2.3 at 3 substeps; 3.5 with contact circles
     # of radius 0.035, which pushed solid_h_act under sync25 15.9 voxels to the left, off the terrain's
     # rounded end).  Chipmunk's sequential solver breaks the symmetry a little, and EvoGym's
     # position-only travel limits, which we now share, amplify any turn (docs/simulator.md); with joints
