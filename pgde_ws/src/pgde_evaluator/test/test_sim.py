@@ -108,6 +108,46 @@ def test_travel_limits_turn_a_free_body_as_evogyms_do():
     assert -0.6 < turned[99] < -0.2 and abs(turned[99]) < 2.5 * abs(turned[49])
 
 
+def _edges(points, springs, limit, pinned=()):
+    """EdgeLimits over a hand-made mesh of free points joined by edges of rest length 0.1, with its state."""
+    points = np.asarray(points, float)
+    springs = np.asarray(springs, dtype=np.int64)
+    mesh = sim.Mesh(points=points, springs=springs, rest=np.full(len(springs), 0.1), stiffness=np.ones(len(springs)),
+                    limit=np.full(len(springs), limit), act_springs=np.zeros(0, dtype=np.int64),
+                    act_matrix=np.zeros((0, 0)), voxels=np.zeros((0, 4), dtype=np.int64), voxel_types=np.zeros(0))
+    is_pinned = np.isin(np.arange(len(points)), pinned)
+    dyn_index = np.where(is_pinned, -1, np.cumsum(~is_pinned) - 1)
+    soft = sim.SoftBody(mesh=mesh, sl=slice(0, int((~is_pinned).sum())), pinned=is_pinned, dyn_index=dyn_index)
+    state = np.zeros(((~is_pinned).sum(), 4))
+    state[:, :2] = points[~is_pinned]
+    return sim.EdgeLimits([soft]), state
+
+
+def test_travel_limits_move_the_ends_of_an_edge_back_by_a_share_of_the_excess():
+    # soft: 0.15 long, 0.025 past +25 %; each end moves back by half of 80 % of that
+    limits, state = _edges([(0.0, 0.0), (0.15, 0.0)], [(0, 1)], sim.SOFT_LIMIT)
+    assert limits.apply(state)
+    np.testing.assert_allclose(state[:, 0], [0.01, 0.14])
+    # a pinned end stays where it is; only the other end moves
+    limits, state = _edges([(0.0, 0.0), (0.15, 0.0)], [(0, 1)], sim.SOFT_LIMIT, pinned=[0])
+    assert limits.apply(state)
+    np.testing.assert_allclose(state[:, 0], [0.14])
+    # rigid: all of the excess past +3 %, half at each end
+    limits, state = _edges([(0.0, 0.0), (0.15, 0.0)], [(0, 1)], sim.TRAVEL_LIMIT[RIGID])
+    assert limits.apply(state)
+    np.testing.assert_allclose(state[:, 0], [0.0235, 0.1265])
+    # a point at two edges past their limits takes the mean of their moves (0.01 left, 0.01 up), not their
+    # sum (that blew rigid clusters apart); the other ends move their full share
+    limits, state = _edges([(0.0, 0.0), (0.15, 0.0), (0.15, 0.15)], [(0, 1), (1, 2)], sim.SOFT_LIMIT)
+    assert limits.apply(state)
+    np.testing.assert_allclose(state[:, :2], [(0.01, 0.0), (0.145, 0.005), (0.15, 0.14)])
+    # within the limits nothing moves, and apply says so
+    limits, state = _edges([(0.0, 0.0), (0.11, 0.0)], [(0, 1)], sim.SOFT_LIMIT)
+    before = state.copy()
+    assert not limits.apply(state)
+    np.testing.assert_array_equal(state, before)
+
+
 def test_a_cluster_of_rigid_voxels_under_hard_actuation_holds_together():
     # a body whose rigid edges, several at a point, all go past their limit at once: summing their
     # corrections (instead of taking their mean) tore it apart within 10 steps
