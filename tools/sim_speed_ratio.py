@@ -5,8 +5,8 @@
 
 Loads pgde_evaluator/sim.py (and the kernels it imports) as it was at git revision REV beside the
 present one and steps the same bodies (bench_sim's three) with the same random actions, alternately, on
-Walker-v0's terrain, timing CPU time of World.step only, after one untimed run of each (numba compiles).  Prints each model's steps/s (medians over the repeats) and present/REV.
-On a machine whose speed drifts between runs (this project's, by +-25 %), the ratio is the figure to
+Walker-v0's terrain, timing CPU time of World.step only, after one untimed run of each (numba compiles).
+Prints each model's steps/s (medians over the repeats) and present/REV.  On a machine whose speed drifts between runs (this project's, by +-25 %), the ratio is the figure to
 trust; bench_sim's absolute figures are not.  Run it in the project's environment
 (``source pgde_ws/install/setup.bash``).
 """

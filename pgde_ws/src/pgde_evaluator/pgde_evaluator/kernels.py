@@ -111,11 +111,11 @@ def self_contact(block, candidates, pair_point, pair_voxel, corners, surface, ne
     between the point and the edge is reversed keeping ``restitution`` of it, shared the same way.  Every
     hit is found on the positions before any push.  True if any point was pushed."""
     hits = np.empty((len(candidates), 7))        # see _push
+    qs = np.empty((neighbours.shape[1], 2))      # the candidate point's neighbours' positions
     n = 0
     for c in candidates:
         p, v = pair_point[c], pair_voxel[c]
         quad = corners[v]
-        qs = np.empty((neighbours.shape[1], 2))
         m = 0
         for q in neighbours[p]:
             if q >= 0:

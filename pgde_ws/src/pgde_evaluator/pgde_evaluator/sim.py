@@ -294,7 +294,8 @@ class EdgeLimits:
     """
 
     def __init__(self, meshes):
-        ends, fixed, low, high, share = [np.zeros((0, 2), dtype=np.int64)], [np.zeros((0, 2, 2))], [], [], []
+        ends, fixed = [np.zeros((0, 2), dtype=np.int64)], [np.zeros((0, 2, 2))]     # seeds: no meshes, no edges
+        low, high, share = [np.zeros(0)], [np.zeros(0)], [np.zeros(0)]
         for soft in meshes:
             mesh = soft.mesh
             keep = (~soft.pinned[mesh.springs]).any(1)           # both ends pinned: nothing to do
@@ -305,8 +306,7 @@ class EdgeLimits:
             low.append(rest * (1 - limit))
             high.append(rest * (1 + limit))
             share.append(0.5 * np.where(rigid, 1.0, LIMIT_CORRECTION))
-        self.ends, self.fixed = np.concatenate(ends), np.concatenate(fixed)
-        self.low, self.high, self.half_share = (np.concatenate([np.zeros(0), *x]) for x in (low, high, share))
+        self.ends, self.fixed, self.low, self.high, self.half_share = map(np.concatenate, (ends, fixed, low, high, share))
         n_rows = max((soft.sl.stop for soft in meshes), default=0)
         self._move, self._count = np.zeros((n_rows, 2)), np.zeros(n_rows)      # the kernel's scratch
 
@@ -324,7 +324,7 @@ class SelfContact:
 
     EvoGym's own contact is a stiff penalty spring with little damping (shared/calibration/README.md);
     removing the whole depth in one substep and reflecting the velocity is that spring's effect over our
-    1-ms substep.  The (point, voxel) pairs that can meet within an env step are found at its start
+    0.5-ms substep.  The (point, voxel) pairs that can meet within an env step are found at its start
     (:meth:`prepare`: the point within ``SELF_CONTACT_REACH`` of the voxel's centre); each substep
     tests only those (:func:`kernels.self_contact`), and one without any does nothing.
     """
