@@ -1,8 +1,12 @@
 """Fit the simulator's free constants to EvoGym's reference, on the calibration part only.
 
-    python -m pgde_evaluator.calibrate [--trials 24] [--seed 0] [--every 1] [--workers N] [--out FILE]
+    python -m pgde_evaluator.calibrate [--search random|local] [--trials 24] [--seed 0] [--every 1]
+                                       [--workers N] [--out FILE]
 
-A seeded random search over :class:`pgde_evaluator.sim.Physics`'s constants (ranges in ``SPACE``).
+``random`` (the default): a seeded random search over :class:`pgde_evaluator.sim.Physics`'s constants
+(ranges in ``SPACE``).  ``local``: a coordinate search round the current defaults, one constant at a
+time (x / ÷ ``LOCAL_FACTOR``, or ± ``LOCAL_STEP`` for a linear one, within ``SPACE``), each move kept
+only if it raises the best score by more than ``--min-gain``; substeps stay as they are (speed).
 Trial 0 is the current defaults, so the search never reports worse than where it started.  Each
 trial replays every ``--every``-th calibration body (index not 3 mod 4) x the reference's gaits on
 every task of the reference and scores it (:func:`score`); the validation bodies are never run.
@@ -35,6 +39,8 @@ SPACE = {
     'contact_restitution': (0.0, 1.0, False),
 }
 SUBSTEP_CHOICES = (3, 4, 5, 6)     # more cost speed: 7 leaves speed_bot under 1.2x bench_sim's target
+LOCAL_FACTOR = 1.5                 # a log-scale constant's neighbours: x 1.5 and / 1.5
+LOCAL_STEP = 0.25                  # a linear one's (contact_restitution): +- 0.25
 
 
 def score(figures: dict) -> float:
@@ -55,6 +61,21 @@ def draw(rng: np.random.Generator) -> dict:
     return out
 
 
+def neighbours(physics: sim.Physics, name: str) -> list:
+    """The local search's two candidate values of one constant, within its range."""
+    low, high, log = SPACE[name]
+    value = getattr(physics, name)
+    moved = (value / LOCAL_FACTOR, value * LOCAL_FACTOR) if log else (value - LOCAL_STEP, value + LOCAL_STEP)
+    return [float(v) for v in moved if low <= v <= high]
+
+
+def local_proposals(best_physics):
+    """Coordinate search: yields constants to try; reads the current best through ``best_physics()``."""
+    for name in SPACE:
+        for value in neighbours(best_physics(), name):
+            yield {name: value}
+
+
 def evaluate(physics: sim.Physics, tasks, every: int, pool) -> dict:
     """{task: fidelity figures} on every ``every``-th calibration body."""
     def calibration_bodies(n):
@@ -66,7 +87,10 @@ def evaluate(physics: sim.Physics, tasks, every: int, pool) -> dict:
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--trials', type=int, default=24)
+    parser.add_argument('--search', choices=('random', 'local'), default='random')
+    parser.add_argument('--trials', type=int, default=24, help='at most this many trials (local: one pass is 1 + 2 per constant)')
+    parser.add_argument('--min-gain', type=float, default=0.005,
+                        help='local: a move is kept only if it raises the best score by more than this')
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--every', type=int, default=1,
                         help='use every k-th calibration body (faster; 2 picked constants that were worse on all of it)')
@@ -79,16 +103,29 @@ def main(argv=None) -> None:
 
     rng = np.random.default_rng(args.seed)
     trials, best = [], None
+
+    def best_physics():
+        return sim.Physics(**best['physics'])
+
+    def proposals():
+        yield {}                                        # trial 0: the current defaults
+        if args.search == 'local':
+            yield from local_proposals(best_physics)
+        else:
+            while True:
+                yield draw(rng)
+
     t0 = time.perf_counter()
     with multiprocessing.get_context('fork').Pool(args.workers) as pool:
-        for n in range(args.trials):
-            constants = {} if n == 0 else draw(rng)
-            physics = dataclasses.replace(sim.PHYSICS, **constants)
+        for n, constants in zip(range(args.trials), proposals()):
+            base = sim.PHYSICS if n == 0 or args.search == 'random' else best_physics()
+            physics = dataclasses.replace(base, **constants)
             figures = evaluate(physics, args.tasks, args.every, pool)
             trial = {'trial': n, 'score': score(figures), 'physics': dataclasses.asdict(physics),
                      'figures': figures, 'steps_per_s': round(fidelity.steps_per_second(physics))}
             trials.append(trial)
-            if best is None or trial['score'] > best['score']:
+            gain = 0.0 if args.search == 'random' else args.min_gain
+            if best is None or trial['score'] > best['score'] + gain:
                 best = trial
             elapsed = time.perf_counter() - t0
             rho = np.mean([f['rho_dx'] for f in figures.values()])
@@ -97,7 +134,7 @@ def main(argv=None) -> None:
                   f'ETA {elapsed / (n + 1) * (args.trials - n - 1):.0f} s | '
                   + ' '.join(f'{k}={v:.4g}' for k, v in constants.items()), flush=True)
             with open(args.out, 'w') as f:      # after every trial, so a stopped search keeps its results
-                json.dump({'seed': args.seed, 'every': args.every, 'tasks': args.tasks, 'best': best,
+                json.dump({'search': args.search, 'seed': args.seed, 'every': args.every, 'tasks': args.tasks, 'best': best,
                            'trials': trials}, f, indent=1)
     print(f'best score {best["score"]:+.3f} (trial {best["trial"]}): '
           + json.dumps({k: best['physics'][k] for k in ('substeps', *SPACE)})

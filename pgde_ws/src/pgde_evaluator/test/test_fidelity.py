@@ -109,6 +109,24 @@ def test_score_orders_better_figures_higher():
     assert calibrate.score({'t': good}) > calibrate.score({'t': worse}) > calibrate.score({'t': {**worse, 'rho_dx': 0.2}})
 
 
+def test_local_search_keeps_only_moves_that_gain(tmp_path, monkeypatch):
+    # a made-up score that rises as k_soft falls and ignores every other constant: the search must
+    # move k_soft down once, keep the rest, and try each constant's two neighbours in range
+    def fake_evaluate(physics, tasks, every, pool):
+        return {'t': {'rho_dx': 0.5 - 1e-6 * physics.k_soft, 'rho_best_gait': 0.5, 'scale': 1.0, 'end_agreement': 1.0}}
+    monkeypatch.setattr(calibrate, 'evaluate', fake_evaluate)
+    monkeypatch.setattr(calibrate.fidelity, 'steps_per_second', lambda physics: 1.0)
+    out = tmp_path / 'local.json'
+    calibrate.main(['--search', 'local', '--trials', '100', '--workers', '1', '--out', str(out)])
+    result = json.loads(out.read_text())
+    tried = [t['physics'] for t in result['trials']]
+    assert len(tried) == 1 + sum(len(calibrate.neighbours(sim.PHYSICS, n)) for n in calibrate.SPACE)
+    best = result['best']['physics']
+    assert best['k_soft'] == pytest.approx(sim.PHYSICS.k_soft / calibrate.LOCAL_FACTOR)
+    assert all(best[n] == getattr(sim.PHYSICS, n) for n in calibrate.SPACE if n != 'k_soft')
+    assert all(calibrate.SPACE[n][0] <= p[n] <= calibrate.SPACE[n][1] for p in tried for n in calibrate.SPACE)
+
+
 def test_bench_fidelity_prints_json_with_split_names(capsys, monkeypatch):
     # one task's calibration/validation figures, replayed on 8 bodies to keep the test short
     monkeypatch.setattr(fidelity, 'replay_pairs', _first_bodies(8, fidelity.replay_pairs))
