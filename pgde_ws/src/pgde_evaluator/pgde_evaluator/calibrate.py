@@ -1,12 +1,13 @@
 """Fit the simulator's free constants to EvoGym's reference, on the calibration part only.
 
     python -m pgde_evaluator.calibrate [--search random|local] [--trials 24] [--seed 0] [--every 1]
-                                       [--workers N] [--out FILE]
+                                       [--constants NAME ...] [--start FILE] [--workers N] [--out FILE]
 
 ``random`` (the default): a seeded random search over :class:`pgde_evaluator.sim.Physics`'s constants
 (ranges in ``SPACE``).  ``local``: a coordinate search round the current defaults, one constant at a
 time (x / ÷ ``LOCAL_FACTOR``, or ± ``LOCAL_STEP`` for a linear one, within ``SPACE``), each move kept
-only if it raises the best score by more than ``--min-gain``; substeps stay as they are (speed).
+only if it raises the best score by more than ``--min-gain``, pass after pass until a pass moves
+nothing; substeps stay as they are (speed).  ``--start`` goes on from an earlier search's output.
 Trial 0 is the current defaults, so the search never reports worse than where it started.  Each
 trial replays every ``--every``-th calibration body (index not 3 mod 4) x the reference's gaits on
 every task of the reference and scores it (:func:`score`); the validation bodies are never run.
@@ -69,11 +70,17 @@ def neighbours(physics: sim.Physics, name: str) -> list:
     return [float(v) for v in moved if low <= v <= high]
 
 
-def local_proposals(best_physics):
-    """Coordinate search: yields constants to try; reads the current best through ``best_physics()``."""
-    for name in SPACE:
-        for value in neighbours(best_physics(), name):
-            yield {name: value}
+def local_proposals(best_physics, names):
+    """Coordinate search: pass after pass over ``names``, each constant's two neighbours round the best
+    so far (read through ``best_physics()`` when a neighbour is made), until a pass moves nothing."""
+    while True:
+        start = best_physics()
+        for name in names:
+            base = best_physics()
+            for value in neighbours(base, name):
+                yield dataclasses.replace(base, **{name: value})
+        if best_physics() == start:
+            return
 
 
 def evaluate(physics: sim.Physics, tasks, every: int, pool) -> dict:
@@ -85,13 +92,21 @@ def evaluate(physics: sim.Physics, tasks, every: int, pool) -> dict:
                               {k: v for k, v in evo.items() if k[0] == t}) for t in tasks}
 
 
+def _key(physics: dict) -> tuple:
+    return tuple(sorted(physics.items()))
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--search', choices=('random', 'local'), default='random')
-    parser.add_argument('--trials', type=int, default=24, help='at most this many trials (local: one pass is 1 + 2 per constant)')
+    parser.add_argument('--trials', type=int, default=24, help='at most this many trials (local: a pass is 2 per constant; it stops when a pass moves nothing)')
     parser.add_argument('--min-gain', type=float, default=0.005,
                         help='local: a move is kept only if it raises the best score by more than this')
     parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--constants', nargs='+', default=list(SPACE), choices=list(SPACE),
+                        help='local: the constants to move (default: all of SPACE)')
+    parser.add_argument('--start', metavar='FILE',
+                        help="go on from an earlier search's output: start at its best, skip constants it tried")
     parser.add_argument('--every', type=int, default=1,
                         help='use every k-th calibration body (faster; 2 picked constants that were worse on all of it)')
     parser.add_argument('--tasks', nargs='*', default=fidelity.reference_tasks(), choices=fidelity.reference_tasks())
@@ -103,39 +118,59 @@ def main(argv=None) -> None:
 
     rng = np.random.default_rng(args.seed)
     trials, best = [], None
+    if args.start:                                  # go on from an earlier search: its trials are not rerun
+        try:
+            with open(args.start) as f:
+                earlier = json.load(f)
+            trials, best, same = earlier['trials'], earlier['best'], (earlier['tasks'], earlier['every'])
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            parser.error(f'--start {args.start}: not a calibrate output ({e!r})')
+        if same != (args.tasks, args.every):
+            parser.error(f'--start {args.start} was scored on tasks {same[0]} with --every {same[1]}; '
+                         'give the same --tasks and --every, or its scores do not compare')
+    seen = {_key(t['physics']) for t in trials}
 
     def best_physics():
         return sim.Physics(**best['physics'])
 
     def proposals():
-        yield {}                                        # trial 0: the current defaults
+        yield sim.PHYSICS if best is None else best_physics()     # the first trial: where the search starts
         if args.search == 'local':
-            yield from local_proposals(best_physics)
+            yield from local_proposals(best_physics, args.constants)
         else:
             while True:
-                yield draw(rng)
+                yield dataclasses.replace(sim.PHYSICS, **draw(rng))
 
-    t0 = time.perf_counter()
+    def write():
+        with open(args.out, 'w') as f:
+            json.dump({'search': args.search, 'seed': args.seed, 'every': args.every, 'tasks': args.tasks,
+                       'best': best, 'trials': trials}, f, indent=1)
+
+    t0, n_run = time.perf_counter(), 0
     with multiprocessing.get_context('fork').Pool(args.workers) as pool:
-        for n, constants in zip(range(args.trials), proposals()):
-            base = sim.PHYSICS if n == 0 or args.search == 'random' else best_physics()
-            physics = dataclasses.replace(base, **constants)
+        for physics in proposals():
+            if n_run == args.trials:
+                break
+            if _key(dataclasses.asdict(physics)) in seen:
+                continue
+            seen.add(_key(dataclasses.asdict(physics)))
             figures = evaluate(physics, args.tasks, args.every, pool)
-            trial = {'trial': n, 'score': score(figures), 'physics': dataclasses.asdict(physics),
+            trial = {'trial': len(trials), 'score': score(figures), 'physics': dataclasses.asdict(physics),
                      'figures': figures, 'steps_per_s': round(fidelity.steps_per_second(physics))}
             trials.append(trial)
+            n_run += 1
             gain = 0.0 if args.search == 'random' else args.min_gain
             if best is None or trial['score'] > best['score'] + gain:
                 best = trial
             elapsed = time.perf_counter() - t0
             rho = np.mean([f['rho_dx'] for f in figures.values()])
-            print(f'trial {n + 1:3d}/{args.trials} | score {trial["score"]:+.3f} | mean rho_dx {rho:.3f} | '
+            changed = {k: v for k, v in trial['physics'].items() if v != getattr(sim.PHYSICS, k)}
+            print(f'trial {n_run:3d}/{args.trials} | score {trial["score"]:+.3f} | mean rho_dx {rho:.3f} | '
                   f'{trial["steps_per_s"]:6d} steps/s | best {best["score"]:+.3f} (trial {best["trial"]}) | '
-                  f'ETA {elapsed / (n + 1) * (args.trials - n - 1):.0f} s | '
-                  + ' '.join(f'{k}={v:.4g}' for k, v in constants.items()), flush=True)
-            with open(args.out, 'w') as f:      # after every trial, so a stopped search keeps its results
-                json.dump({'search': args.search, 'seed': args.seed, 'every': args.every, 'tasks': args.tasks, 'best': best,
-                           'trials': trials}, f, indent=1)
+                  f'ETA {elapsed / n_run * (args.trials - n_run):.0f} s (at most) | '
+                  + (' '.join(f'{k}={v:.4g}' for k, v in changed.items()) or 'the defaults'), flush=True)
+            write()                             # after every trial, so a stopped search keeps its results
+    write()
     print(f'best score {best["score"]:+.3f} (trial {best["trial"]}): '
           + json.dumps({k: best['physics'][k] for k in ('substeps', *SPACE)})
           + f'; written to {args.out}')

@@ -111,7 +111,8 @@ def test_score_orders_better_figures_higher():
 
 def test_local_search_keeps_only_moves_that_gain(tmp_path, monkeypatch):
     # a made-up score that rises as k_soft falls and ignores every other constant: the search must
-    # move k_soft down once, keep the rest, and try each constant's two neighbours in range
+    # move k_soft down to the edge of its range, keep the rest, never try a constant set twice, and
+    # stop after a pass that moves nothing; a search started from its output has nothing left to try
     def fake_evaluate(physics, tasks, every, pool):
         return {'t': {'rho_dx': 0.5 - 1e-6 * physics.k_soft, 'rho_best_gait': 0.5, 'scale': 1.0, 'end_agreement': 1.0}}
     monkeypatch.setattr(calibrate, 'evaluate', fake_evaluate)
@@ -119,12 +120,22 @@ def test_local_search_keeps_only_moves_that_gain(tmp_path, monkeypatch):
     out = tmp_path / 'local.json'
     calibrate.main(['--search', 'local', '--trials', '100', '--workers', '1', '--out', str(out)])
     result = json.loads(out.read_text())
-    tried = [t['physics'] for t in result['trials']]
-    assert len(tried) == 1 + sum(len(calibrate.neighbours(sim.PHYSICS, n)) for n in calibrate.SPACE)
+    tried = [calibrate._key(t['physics']) for t in result['trials']]
+    assert len(set(tried)) == len(tried) < 100
     best = result['best']['physics']
-    assert best['k_soft'] == pytest.approx(sim.PHYSICS.k_soft / calibrate.LOCAL_FACTOR)
+    assert best['k_soft'] == pytest.approx(sim.PHYSICS.k_soft / calibrate.LOCAL_FACTOR)   # once more leaves the range
     assert all(best[n] == getattr(sim.PHYSICS, n) for n in calibrate.SPACE if n != 'k_soft')
-    assert all(calibrate.SPACE[n][0] <= p[n] <= calibrate.SPACE[n][1] for p in tried for n in calibrate.SPACE)
+    last_pass = result['trials'][-2 * (len(calibrate.SPACE) - 1):]      # k_soft's two neighbours: out of range, tried
+    assert all(t['physics']['k_soft'] == best['k_soft'] and t['score'] <= result['best']['score'] for t in last_pass)
+    assert all(calibrate.SPACE[n][0] <= t['physics'][n] <= calibrate.SPACE[n][1]
+               for t in result['trials'] for n in calibrate.SPACE)
+    again = tmp_path / 'again.json'
+    calibrate.main(['--search', 'local', '--start', str(out), '--workers', '1', '--out', str(again)])
+    assert json.loads(again.read_text())['trials'] == result['trials']
+    (tmp_path / 'bad.json').write_text('{"trials": [')
+    for bad in (['--start', str(tmp_path / 'bad.json')], ['--start', str(out), '--every', '2']):
+        with pytest.raises(SystemExit):
+            calibrate.main(['--search', 'local', '--workers', '1', '--out', str(tmp_path / 'x.json'), *bad])
 
 
 def test_bench_fidelity_prints_json_with_split_names(capsys, monkeypatch):
