@@ -98,7 +98,7 @@ class Physics:
     iterations: int = 8             # solver iterations: fewer let the sequential solver push symmetric bodies sideways
     k_soft: float = 3.0e5           # soft edge stiffness: EvoGym's 5e7 x 0.006, the share that pulls to the goal
     relax_time: float = 0.009       # s: a spring's gap closes with this time; EvoGym's rest-length reset gives ~9 ms
-    friction: float = 0.05          # a point's friction coefficient at rest ...
+    friction: float = 0.0333        # a point's friction coefficient at rest (calibrate --search local: 0.05 / 1.5) ...
     friction_per_speed: float = 0.1  # ... plus this times its speed (s per unit): EvoGym's contact drag is viscous
     point_radius: float = 0.005     # a point's contact radius on terrain and objects: small, as EvoGym's corners are sharp
     contact_slop: float = 0.0002    # overlap left uncorrected (Chipmunk's slop): points rest this far inside terrain
