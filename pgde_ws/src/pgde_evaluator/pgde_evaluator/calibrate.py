@@ -7,8 +7,9 @@
 (ranges in ``SPACE``).  ``local``: a coordinate search round the current defaults, one constant at a
 time (x / ÷ ``LOCAL_FACTOR``, or ± ``LOCAL_STEP`` for a linear one, within ``SPACE``), each move kept
 only if it raises the best score by more than ``--min-gain``, pass after pass until a pass moves
-nothing; substeps stay as they are (speed).  ``--start`` goes on from an earlier search's output.
-Trial 0 is the current defaults, so the search never reports worse than where it started.  Each
+nothing; substeps stay as they are (speed).  ``--start`` goes on from an earlier search's output
+(from its best; constant sets it scored are not scored again).  The first trial is the current
+defaults, so the search never reports worse than where it started.  Each
 trial replays every ``--every``-th calibration body (index not 3 mod 4) x the reference's gaits on
 every task of the reference and scores it (:func:`score`); the validation bodies are never run.
 Progress is one line per trial; the output file (JSON) holds every trial, the best score and the
