@@ -147,25 +147,26 @@ def main(argv=None) -> None:
             json.dump({'search': args.search, 'seed': args.seed, 'every': args.every, 'tasks': args.tasks,
                        'best': best, 'trials': trials}, f, indent=1)
 
+    gain = 0.0 if args.search == 'random' else args.min_gain     # what a trial must add to become the best
     t0, n_run = time.perf_counter(), 0
     with multiprocessing.get_context('fork').Pool(args.workers) as pool:
         for physics in proposals():
             if n_run == args.trials:
                 break
-            if _key(dataclasses.asdict(physics)) in seen:
+            constants = dataclasses.asdict(physics)
+            if _key(constants) in seen:
                 continue
-            seen.add(_key(dataclasses.asdict(physics)))
+            seen.add(_key(constants))
             figures = evaluate(physics, args.tasks, args.every, pool)
-            trial = {'trial': len(trials), 'score': score(figures), 'physics': dataclasses.asdict(physics),
+            trial = {'trial': len(trials), 'score': score(figures), 'physics': constants,
                      'figures': figures, 'steps_per_s': round(fidelity.steps_per_second(physics))}
             trials.append(trial)
             n_run += 1
-            gain = 0.0 if args.search == 'random' else args.min_gain
             if best is None or trial['score'] > best['score'] + gain:
                 best = trial
             elapsed = time.perf_counter() - t0
             rho = np.mean([f['rho_dx'] for f in figures.values()])
-            changed = {k: v for k, v in trial['physics'].items() if v != getattr(sim.PHYSICS, k)}
+            changed = {k: v for k, v in constants.items() if v != getattr(sim.PHYSICS, k)}
             print(f'trial {n_run:3d}/{args.trials} | score {trial["score"]:+.3f} | mean rho_dx {rho:.3f} | '
                   f'{trial["steps_per_s"]:6d} steps/s | best {best["score"]:+.3f} (trial {best["trial"]}) | '
                   f'ETA {elapsed / n_run * (args.trials - n_run):.0f} s (at most) | '

@@ -14,11 +14,11 @@ REF = fidelity.load_reference()
 
 # The CI-sized check: Walker-v0, the first 24 bodies x 5 moving gaits (a few seconds).  At the shipped
 # constants these pairs measure rho_dx 0.85, rho_best_gait 0.88, scale 0.99 (with friction 0.05: 0.83 /
-# 0.88 / 1.00; at 3 substeps 0.85 / 0.84 / 0.99; with contact circles of radius 0.035: 0.81 / 0.79 / 1.06; with circles between the
-# robot's points for its self-contact: 0.70 / 0.75 / 1.10; with Chipmunk joints for the travel limits and
-# Coulomb friction 0.4: 0.57 / 0.76 / 0.97; the simulator before any calibration: rho_dx 0.41 on Walker's
-# calibration part, scale 0.59); the floors sit a little below, so that a change that breaks the physics
-# fails.
+# 0.88 / 1.00; at 3 substeps 0.85 / 0.84 / 0.99; with contact circles of radius 0.035: 0.81 / 0.79 / 1.06;
+# with circles between the robot's points for its self-contact: 0.70 / 0.75 / 1.10; with Chipmunk joints
+# for the travel limits and Coulomb friction 0.4: 0.57 / 0.76 / 0.97; the simulator before any
+# calibration: rho_dx 0.41 on Walker's calibration part, scale 0.59); the floors sit a little below, so
+# that a change that breaks the physics fails.
 CI_TASK, CI_BODIES = 'Walker-v0', range(24)
 RHO_DX_FLOOR, RHO_BEST_GAIT_FLOOR = 0.8, 0.8
 SCALE_RANGE = (0.75, 1.3)
