@@ -5,7 +5,8 @@
 
 Prints, per task and over all tasks pooled, the agreement with EvoGym 2.0 (pgde_evaluator.fidelity:
 rank correlations of displacement, of each body's best gait and of the return; the displacement
-scale; the trajectory error; episode ends that agree), then the static agreement of the five hand
+scale; the trajectory error; episode ends that agree; how far the body sinks standing still, under
+``rest``: mean |ours - EvoGym's| in voxels), then the static agreement of the five hand
 bodies standing still, then our env steps/s (speed_bot, Walker-v0) in the same run.  With --split
 every figure is given on the calibration part and on the validation part (bodies whose index is
 3 mod 4), which nothing is fitted on: the validation figures are the ones that count.  --extra adds
@@ -25,7 +26,8 @@ import time
 
 from . import fidelity, sim
 
-FIGURES = ('rho_dx', 'rho_best_gait', 'rho_return', 'scale', 'scale_median', 'traj_error', 'end_agreement')
+FIGURES = ('rho_dx', 'rho_best_gait', 'rho_return', 'scale', 'scale_median', 'traj_error', 'end_agreement',
+           'rest_sink_error')
 
 
 def measure(tasks, parts: bool, physics: sim.Physics = sim.PHYSICS, pool=None) -> dict:

@@ -205,6 +205,11 @@ def _trajectory_error(ours: Episode, evo: Episode) -> float:
     return float(np.sqrt((d ** 2).sum(1).mean()) / max(MIN_DX_FOR_RATIO, abs(evo.dx)))
 
 
+def _sink(episode: Episode) -> float:
+    """How far the centre of mass went down over the episode (voxels): under ``rest``, the static sag."""
+    return float(episode.com[0, 1] - episode.com_end[1])
+
+
 def score(ours: dict, evo: dict) -> dict:
     """The figures of one task (or of several, when the dicts hold (task, body) keys) over the bodies
     both dicts hold; ``rest`` is the last gait of the reference and is left out of the motion figures."""
@@ -217,6 +222,8 @@ def score(ours: dict, evo: dict) -> dict:
     big = np.abs(dx_e) >= MIN_DX_FOR_RATIO
     ends = [ours[k][g].terminated == evo[k][g].terminated for k in keys for g in range(len(ours[k]))]
     traj = [_trajectory_error(ours[k][g], evo[k][g]) for k in keys for g in moving]
+    rest = [i for i, g in enumerate(load_reference()['gaits']) if g['period'] is None]
+    sink = np.array([[_sink(ours[k][g]) - _sink(evo[k][g]) for g in rest] for k in keys])
     return {
         'n_bodies': len(keys),
         'rho_dx': spearman(dx_o.ravel(), dx_e.ravel()),
@@ -226,6 +233,7 @@ def score(ours: dict, evo: dict) -> dict:
         'scale_median': float(np.median(dx_o[big] / dx_e[big])) if big.any() else float('nan'),
         'traj_error': float(np.median(traj)),
         'end_agreement': float(np.mean(ends)),
+        'rest_sink_error': float(np.abs(sink).mean()) if sink.size else float('nan'),
         'ends_ours': int(sum(ours[k][g].terminated for k in keys for g in range(len(ours[k])))),
         'ends_evogym': int(sum(evo[k][g].terminated for k in keys for g in range(len(evo[k])))),
     }

@@ -430,37 +430,49 @@ def convex_corners(boxes, covered=()) -> tuple:
 
 
 class ObjectSurface:
-    """Where the robot touches a soft object (EvoGym: a robot point inside one of the object's voxels): a
-    rounded Chipmunk segment along each of the object's outer edges (but those held at both ends by fixed
-    terrain, which covers them), set back into the object by the point radius plus its own, so that a
-    point touches the edge itself.  :meth:`follow` moves both ends of every segment with the edge's two
-    points, once per env step.  The segments' radius (``SURFACE_RADIUS``) gives the surface a thickness, so
-    that a point pressed into a sagging deck stays on top of it, and rounds the joints between segments.
+    """Where the robot touches a soft object (EvoGym: a robot point inside one of the object's voxels): two
+    rounded Chipmunk segments along each of the object's outer edges (but those held at both ends by fixed
+    terrain, which covers them), one per half of the edge, set back into the object by the point radius
+    plus their own, so that a point touches the edge itself.  Each half is carried by the point at its end
+    (Chipmunk gives a contact's whole reaction to the segment's body), or by the fixed terrain where that
+    point is pinned (``anchor``, a kinematic body at the origin): EvoGym shares a contact's reaction between
+    the edge's two ends, and a pinned end passes its share into the terrain.  (Whole edges carried by one
+    end loaded BridgeWalker's deck next to its pillars with what the pillars hold in EvoGym: a robot at
+    rest sank 0.56 voxels on the calibration part where EvoGym's sinks 0.33; with the halves 0.33.)
+    :meth:`follow` moves both ends of every segment with the edge's points, once per env step.  The
+    segments' radius (``SURFACE_RADIUS``) gives the surface a thickness, so that a point pressed into a
+    sagging deck stays on top of it, and rounds the joints between segments.
     """
 
-    def __init__(self, soft: SoftBody, bodies, point_radius: float):
+    def __init__(self, soft: SoftBody, bodies, point_radius: float, anchor: pymunk.Body):
         mesh, pinned = soft.mesh, soft.pinned
         voxel, k = np.nonzero(surface_edges(mesh.voxels))
         a, b = mesh.voxels[voxel, k], mesh.voxels[voxel, (k + 1) % 4]     # corners clockwise: inside on the right
         keep = ~(pinned[a] & pinned[b])
-        self.a, self.b = a[keep], b[keep]
-        # on a moving end's body: Chipmunk indexes a static body's shapes once and would not see them move
-        self.owner = np.where(pinned[self.a], self.b, self.a)
+        a, b = a[keep], b[keep]
+        # every edge twice: the half from a to the middle, carried by a, then the half from the middle to b
+        self.a, self.b = np.concatenate([a, a]), np.concatenate([b, b])
+        self.carrier = np.concatenate([a, b])
+        self.from_a = np.repeat([0.0, 0.5], len(a))[:, None]    # where each half starts and ends along a -> b
+        self.to_a = self.from_a + 0.5
+        self.on_anchor = pinned[self.carrier]
         self.setback = point_radius + SURFACE_RADIUS
         self.shapes = []
-        for owner, (start, end) in zip(self.owner.tolist(), self._ends(mesh.points)):
-            seg = pymunk.Segment(bodies[owner], start, end, SURFACE_RADIUS)
+        for carrier, on_anchor, (start, end) in zip(self.carrier.tolist(), self.on_anchor.tolist(), self._ends(mesh.points)):
+            seg = pymunk.Segment(anchor if on_anchor else bodies[carrier], start, end, SURFACE_RADIUS)
             seg.friction = 1.0                                  # as terrain: the robot point's friction decides
             seg.filter = pymunk.ShapeFilter(categories=CAT_OBJECT_SURFACE, mask=CAT_POINTS)
             self.shapes.append(seg)
         self._shape_ptrs = [seg._shape for seg in self.shapes]
 
     def _ends(self, points: np.ndarray) -> list:
-        """[(start, end)] of every segment relative to its owner's position, from all of the object's points."""
+        """[(start, end)] of every half relative to its carrier's position (the anchor's: the origin), from
+        all of the object's points."""
         d = points[self.b] - points[self.a]
         inward = np.stack([d[:, 1], -d[:, 0]], 1) * (self.setback / np.sqrt(np.einsum('ij,ij->i', d, d)))[:, None]
-        start = points[self.a] + inward - points[self.owner]
-        return list(zip(map(tuple, start.tolist()), map(tuple, (start + d).tolist())))
+        base = points[self.a] + inward - np.where(self.on_anchor[:, None], 0.0, points[self.carrier])
+        start, end = base + self.from_a * d, base + self.to_a * d
+        return list(zip(map(tuple, start.tolist()), map(tuple, end.tolist())))
 
     def follow(self, points: np.ndarray) -> None:
         for shape, (start, end) in zip(self._shape_ptrs, self._ends(points)):
@@ -499,6 +511,7 @@ class World:
                 shape.collision_type = COLLIDE_FLOOR
         space.on_collision(COLLIDE_FLOOR, COLLIDE_POINT, pre_solve=_floor_friction)
 
+        self._anchor = pymunk.Body(body_type=pymunk.Body.KINEMATIC)   # carries object surface at pinned points
         self.objects = [self._add_mesh(build_mesh(g, o), pins) for g, o, pins in soft_objects]
         self.rigid = [self._add_rigid(box) for box in rigid_objects]
 
@@ -513,6 +526,8 @@ class World:
         covered = [cell for soft in self.objects for cell in _cells(soft.mesh)]
         self._terrain_corners = TerrainCorners(self.robot, convex_corners(terrain_boxes, covered), physics.contact_restitution)
         self._friction_rows = np.array(self._friction_rows, dtype=np.int64)
+        if self.objects:   # added last: a kinematic body is iterated with the dynamic ones, whose state rows come first
+            space.add(self._anchor, *[shape for soft in self.objects for shape in soft.surface.shapes])
 
         self._state_batch = BodyBatch(pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY, 4)
         space.step(0.0)                   # once through pymunk: it checks every body's mass/moment
@@ -578,8 +593,7 @@ class World:
             space.add(spring)
             soft.springs.append(spring)
         if not robot:
-            soft.surface = ObjectSurface(soft, bodies, physics.point_radius)
-            space.add(*soft.surface.shapes)
+            soft.surface = ObjectSurface(soft, bodies, physics.point_radius, self._anchor)
         return soft
 
     def _add_rigid(self, box) -> RigidObject:

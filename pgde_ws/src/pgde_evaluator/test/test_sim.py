@@ -4,6 +4,7 @@ import shutil
 
 import gymnasium
 import numpy as np
+import pymunk
 import pytest
 
 import pgde_evaluator.tasks  # noqa: F401  (registers the envs)
@@ -328,10 +329,25 @@ def test_a_block_pulsing_in_place_does_not_creep_off_the_end_of_the_terrain(task
     assert abs(episode.dx) < 5.0, episode.dx
 
 
+@pytest.mark.parametrize('body', [26, 46])
+def test_a_body_standing_on_a_pillar_and_the_deck_beside_it_stays_put(body):
+    """Reference bodies 26 and 46 start on a single foot, half on BridgeWalker's pillar at x = 5 and half on
+    the deck beside it.  EvoGym shares the foot's load between the deck edge's two ends, so the pillar holds
+    half of it, and under ``rest`` they settle by 0.3 voxels; when the deck point beside the pillar carried
+    the whole edge, the deck gave under the foot, the body tipped left and slid off the deck (4.7 voxels
+    down, onto the ground)."""
+    ref = fidelity.load_reference()
+    rest = next(i for i, g in enumerate(ref['gaits']) if g['period'] is None)
+    ours, _ = fidelity.replay('BridgeWalker-v0', ref['bodies'][body], ref['gaits'][rest])
+    evo = fidelity.reference_episodes('BridgeWalker-v0', [body])[body][rest]
+    assert abs(fidelity._sink(ours) - fidelity._sink(evo)) < 0.1, (fidelity._sink(ours), fidelity._sink(evo))
+
+
 def test_the_robot_stays_on_top_of_a_sagging_deck():
     """BridgeWalker's soft deck: the robot meets segments that follow both ends of each surface edge and
     have a thickness; zero-thickness segments carried by one end let points of a walking robot sink through
-    the deck (to 3.1 voxels, the deck's bottom is 3, its top 5)."""
+    the deck (to 3.1 voxels, the deck's bottom is 3, its top 5).  Each edge is two halves, each carried by
+    the point at its end, or by the kinematic anchor (the terrain) where that point is pinned."""
     ref = fidelity.load_reference()
     env = gymnasium.make('pgde/BridgeWalker-v0', body=np.array(ref['bodies'][0])).unwrapped   # speed_bot
     env.reset(seed=0)
@@ -344,10 +360,17 @@ def test_the_robot_stays_on_top_of_a_sagging_deck():
     deck = world.objects[0]
     points = world.mesh_points(deck)
     surface = deck.surface
-    for shape, a, b, owner in zip(surface.shapes, surface.a, surface.b, surface.owner):
+    halves = zip(surface.shapes, surface.a, surface.b, surface.carrier, surface.from_a[:, 0])
+    for shape, a, b, carrier, from_a in halves:
+        assert carrier in (a, b) and from_a == (0.0 if carrier == a else 0.5)
         origin = np.array(shape.body.position)
         d = points[b] - points[a]
         inward = np.array([d[1], -d[0]]) / np.linalg.norm(d) * surface.setback
-        np.testing.assert_allclose(origin + np.array(shape.a), points[a] + inward, atol=1e-3)  # set at the
-        np.testing.assert_allclose(origin + np.array(shape.b), points[b] + inward, atol=1e-3)  # step's start
-        assert shape.body is not world.space.static_body and not deck.pinned[owner]
+        start = points[a] + inward + from_a * d
+        np.testing.assert_allclose(origin + np.array(shape.a), start, atol=1e-3)            # set at the
+        np.testing.assert_allclose(origin + np.array(shape.b), start + 0.5 * d, atol=1e-3)  # step's start
+        if deck.pinned[carrier]:
+            assert shape.body.body_type == pymunk.Body.KINEMATIC and tuple(origin) == (0.0, 0.0)
+        else:
+            assert shape.body.body_type == pymunk.Body.DYNAMIC
+    assert any(deck.pinned[surface.carrier]) and not all(deck.pinned[surface.carrier])
