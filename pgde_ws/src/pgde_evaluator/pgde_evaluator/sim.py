@@ -437,8 +437,9 @@ class ObjectSurface:
     (Chipmunk gives a contact's whole reaction to the segment's body), or by the fixed terrain where that
     point is pinned (``anchor``, a kinematic body at the origin): EvoGym shares a contact's reaction between
     the edge's two ends, and a pinned end passes its share into the terrain.  (Whole edges carried by one
-    end loaded BridgeWalker's deck next to its pillars with what the pillars hold in EvoGym: a robot at
-    rest sank 0.56 voxels on the calibration part where EvoGym's sinks 0.33; with the halves 0.33.)
+    end loaded BridgeWalker's deck beside its pillars with what the pillars hold in EvoGym: the deck gave
+    twice as much under a robot standing still, and two reference bodies standing half on a pillar slid off
+    it; docs/simulator.md.)
     :meth:`follow` moves both ends of every segment with the edge's points, once per env step.  The
     segments' radius (``SURFACE_RADIUS``) gives the surface a thickness, so that a point pressed into a
     sagging deck stays on top of it, and rounds the joints between segments.
@@ -511,7 +512,9 @@ class World:
                 shape.collision_type = COLLIDE_FLOOR
         space.on_collision(COLLIDE_FLOOR, COLLIDE_POINT, pre_solve=_floor_friction)
 
-        self._anchor = pymunk.Body(body_type=pymunk.Body.KINEMATIC)   # carries object surface at pinned points
+        # carries the halves of object surface at pinned points; kinematic, not static: Chipmunk indexes a
+        # static body's shapes once and would not see them move with the object's free points
+        self._anchor = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         self.objects = [self._add_mesh(build_mesh(g, o), pins) for g, o, pins in soft_objects]
         self.rigid = [self._add_rigid(box) for box in rigid_objects]
 
