@@ -333,9 +333,9 @@ def test_a_block_pulsing_in_place_does_not_creep_off_the_end_of_the_terrain(task
 def test_a_body_standing_on_a_pillar_and_the_deck_beside_it_stays_put(body):
     """Reference bodies 26 and 46 start on a single foot, half on BridgeWalker's pillar at x = 5 and half on
     the deck beside it.  EvoGym shares the foot's load between the deck edge's two ends, so the pillar holds
-    half of it, and under ``rest`` they settle by 0.3 voxels; when the deck point beside the pillar carried
-    the whole edge, the deck gave under the foot, the body tipped left and slid off the deck (4.7 voxels
-    down, onto the ground)."""
+    half of it, and under ``rest`` they settle by 0.71 and 0.45 voxels; when the deck point beside the pillar
+    carried the whole edge, the deck gave under the foot, the body tipped left and slid off the deck (4.7
+    voxels down, onto the ground)."""
     ref = fidelity.load_reference()
     rest = next(i for i, g in enumerate(ref['gaits']) if g['period'] is None)
     ours, _ = fidelity.replay('BridgeWalker-v0', ref['bodies'][body], ref['gaits'][rest])
