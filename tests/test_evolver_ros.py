@@ -15,6 +15,9 @@ from ros_testing import TESTS_DIR, read_bag_topics, record_reliability, ros2_run
 
 SMALL_RUN = dict(population_size=4, offspring_per_generation=4, seed=3, spawn_local=False, report=False,
                  discovery_wait_s=20.0, feedback_timeout_s=20.0)
+# Open-loop evaluations a quarter of the default (12,000 env steps): these tests are about the plumbing,
+# and a real evaluation's cost was most of their time.
+CHEAP_STEPS = 3000
 RUN_TIMEOUT_S = 240
 
 
@@ -55,7 +58,8 @@ def test_pgde_run_with_generator_and_two_evaluators(ros_node, processes, tmp_pat
     for name in ('ev_a', 'ev_b'):
         processes.start(ros2_run('pgde_evaluator', 'evaluator', '--ros-args', '-r', f'__node:={name}',
                                  '-p', 'mode:=open_loop'), name)
-    out = finish(start_evolver(processes, tmp_path, method='pgde', budget=12, run_id='pgde-ros'))
+    out = finish(start_evolver(processes, tmp_path, method='pgde', budget=12, run_id='pgde-ros',
+                               train_steps=CHEAP_STEPS))
     evaluations, gens = check_complete(read_bag_topics(bag_of(tmp_path, 'pgde-ros')), 12)
     assert {e.evaluator for e in evaluations} == {'/pgde/ev_a', '/pgde/ev_b'}
     assert all(e.ok for e in evaluations)
@@ -73,7 +77,8 @@ def test_pgde_run_with_generator_and_two_evaluators(ros_node, processes, tmp_pat
     torch.set_num_threads(1)  # as in the generator node: sampling is bitwise repeatable per thread count
     try:
         local = in_process(EvolutionConfig(method='pgde', budget=12, population_size=4, offspring_per_generation=4,
-                                           seed=3, run_id='pgde-in-process'), 'open_loop', OffspringGenerator())
+                                           seed=3, run_id='pgde-in-process', train_steps=CHEAP_STEPS),
+                           'open_loop', OffspringGenerator())
     finally:
         torch.set_num_threads(threads)
     assert local.population == [m.id for m in gens[-1].population]
@@ -161,7 +166,8 @@ def test_one_command_starts_and_stops_local_nodes(processes, tmp_path):
     import re
     import psutil
     evolver = start_evolver(processes, tmp_path, method='pgde', budget=8, run_id='local', spawn_local=True,
-                            local_evaluators=2, evaluator_mode='open_loop', discovery_wait_s=2.0, report=True)
+                            local_evaluators=2, evaluator_mode='open_loop', discovery_wait_s=2.0, report=True,
+                            train_steps=CHEAP_STEPS)
     out = finish(evolver, timeout=400)
     pids = [int(p) for p in re.findall(r'\(pid (\d+)\)', out)]
     assert len(pids) == 3, out  # two evaluators and a generator

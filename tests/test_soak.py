@@ -15,7 +15,7 @@ from pgde_interfaces.msg import Evaluation, Generation
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from ros_testing import read_bag_topics, record_reliability, ros2_run
-from test_evolver_ros import bag_of, check_complete, finish, start_evolver
+from test_evolver_ros import CHEAP_STEPS, bag_of, check_complete, finish, start_evolver
 
 LONG = os.environ.get('PGDE_LONG_TESTS') == '1'
 BUDGET = 300 if LONG else 60
@@ -45,7 +45,7 @@ def test_soak_four_evaluators(ros_node, processes, tmp_path):
         processes.start(ros2_run('pgde_evaluator', 'evaluator', '--ros-args', '-r', f'__node:=soak_{i}',
                                  '-p', 'mode:=open_loop'), f'soak_{i}')
     evolver = start_evolver(processes, tmp_path, method='pgde', budget=BUDGET, population_size=10,
-                            offspring_per_generation=10, run_id='soak')
+                            offspring_per_generation=10, run_id='soak', train_steps=CHEAP_STEPS)
     evolver_holder['p'] = evolver
     assert wait_for(lambda: ros_node.count_subscribers('/pgde/evaluations') >= 1, 30)
     finish(evolver, timeout=1800 if LONG else 600)

@@ -2,6 +2,7 @@
 
 import json
 import math
+import multiprocessing
 
 import gymnasium
 import numpy as np
@@ -12,7 +13,7 @@ from pgde_evaluator import bench_fidelity, calibrate, fidelity, sim
 
 REF = fidelity.load_reference()
 
-# The CI-sized check: Walker-v0, the first 24 bodies x 5 moving gaits (a few seconds).  At the shipped
+# The CI-sized check: Walker-v0, the first 24 bodies x 5 moving gaits (about 15 s on 2 cores).  At the shipped
 # constants these pairs measure rho_dx 0.85, rho_best_gait 0.88, scale 0.99 (with friction 0.05: 0.83 /
 # 0.88 / 1.00; at 3 substeps 0.85 / 0.84 / 0.99; with contact circles of radius 0.035: 0.81 / 0.79 / 1.06;
 # with circles between the robot's points for its self-contact: 0.70 / 0.75 / 1.10; with Chipmunk joints
@@ -82,7 +83,9 @@ def test_voxels_touching_only_at_a_corner_get_a_point_each():
 
 
 def test_ci_sized_fidelity_check():
-    ours, evo = fidelity.replay_pairs([CI_TASK], lambda n: CI_BODIES)
+    # on both of CI's cores; spawned, not forked: the test process may hold ROS threads
+    with multiprocessing.get_context('spawn').Pool(2) as pool:
+        ours, evo = fidelity.replay_pairs([CI_TASK], lambda n: CI_BODIES, pool=pool)
     figures = fidelity.score(ours, evo)
     assert figures['rho_dx'] >= RHO_DX_FLOOR, figures
     assert figures['rho_best_gait'] >= RHO_BEST_GAIT_FLOOR, figures

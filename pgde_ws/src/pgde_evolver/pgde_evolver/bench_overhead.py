@@ -72,7 +72,8 @@ def in_process(config: EvolutionConfig, mode: str, generator) -> RunTiming:
     def evaluate_batch(candidates):
         out = []
         for c in candidates:
-            o = evaluate_body(c.body, config.task, mode, None, c.seed)  # None: the mode's default, as a goal's 0
+            # train_steps 0 is None here, the mode's default, as it is in a goal
+            o = evaluate_body(c.body, config.task, mode, config.train_steps or None, c.seed)
             out.append(EvalResult(c, o.fitness, True, '', 'in-process', o.wall_time_s, o.env_steps))
         return out
 

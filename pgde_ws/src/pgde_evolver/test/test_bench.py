@@ -391,7 +391,8 @@ def test_ctrl_c_stops_the_bench_and_the_same_command_continues(tmp_path):
     """SIGINT to the bench's process group (Ctrl-C in a terminal) mid-bench: exit 130 with a message,
     finished runs kept, and the same command finishes the rest to the bags of an uninterrupted bench."""
     preset = tmp_path / 'slow.yaml'
-    preset.write_text(TINY.replace('default: 8', 'default: 30').replace('workers: 2', 'workers: 1'))
+    # Long enough runs, one at a time, that the signal comes while the second of four runs is going
+    preset.write_text(TINY.replace('default: 8', 'default: 14').replace('workers: 2', 'workers: 1'))
     argv = ['--preset', str(preset), '--methods', 'ga', 'cppn-neat', '--seeds', '0', '1']
     out = tmp_path / 'interrupted'
     # A shell's background job (CI's, for one) starts with SIGINT ignored, which a child inherits: the
