@@ -61,7 +61,8 @@ def test_soak_four_evaluators(ros_node, processes, tmp_path):
         proc.stop()
     new_stale = stale_shm_files() - stale_before
     assert not new_stale, f'stale shared-memory files left: {sorted(new_stale)[:5]}'
-    record_reliability('load', f'4 evaluators + generator + evolver, {BUDGET} evaluations in {len(gens)} generations',
+    record_reliability('load', f'4 evaluators + generator + evolver, {BUDGET} evaluations ({CHEAP_STEPS}-step '
+                       f'open-loop) in {len(gens)} generations',
                        f'{len(evaluations)}/{BUDGET} evaluations and {len(generations)}/{len(gens)} generations '
                        f'received, evolver RSS {rss[1]:.0f}->{rss[-1]:.0f} MB ({growth:+.2f} MB/generation), '
                        '0 stale /dev/shm files')
