@@ -16,6 +16,7 @@ import torch
 from gymnasium.wrappers import RescaleAction
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
@@ -106,6 +107,8 @@ def train_and_evaluate(body, task, steps, seed, clock, progress=None, should_can
     # Observation and reward normalisation as EvoGym 1.0's PPO: Walker's rewards are ~1e-3 per step.
     envs = VecNormalize(DummyVecEnv([train_env for _ in range(N_ENVS)]), gamma=PPO_KWARGS['gamma'])
     model = PPO('MlpPolicy', envs, seed=seed32(seed), device='cpu', verbose=0, **PPO_KWARGS)
+    # Without a logger of its own, learn() makes an empty /tmp/SB3-<time> folder: one per evaluation.
+    model.set_logger(Logger(folder=None, output_formats=[]))
     hooks = _Hooks(steps, progress, should_cancel)
     model.learn(total_timesteps=steps, callback=hooks)
     envs.close()

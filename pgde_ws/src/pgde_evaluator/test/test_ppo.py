@@ -56,3 +56,10 @@ def test_warm_up_leaves_later_evaluations_unchanged():
     assert warm_up(WALKER, 'ppo') > 0
     after = evaluate_body(SPEED_BOT, WALKER, 'ppo', ROLLOUT, seed=3)
     assert after.fitness == before.fitness and after.env_steps == before.env_steps
+
+
+def test_an_evaluation_leaves_no_log_folder_behind(tmp_path, monkeypatch):
+    import tempfile
+    monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path))  # where sb3 would make its SB3-<time> folder
+    evaluate_body(SPEED_BOT, WALKER, 'ppo', ROLLOUT, seed=0)
+    assert list(tmp_path.iterdir()) == []
