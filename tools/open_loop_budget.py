@@ -20,6 +20,7 @@ import argparse
 import json
 import time
 from multiprocessing import Pool
+from pathlib import Path
 
 import numpy as np
 
@@ -57,6 +58,29 @@ def rho_pair(x, y, top):
     return spearman(x, y), spearman(x[top], y[top])
 
 
+def summarize(results: dict) -> dict:
+    """{task: figures} from {task: {body index: {steps: [fitness per seed]}}}.  Besides the rhos:
+    ``noise_sd_<steps>``, the sd of one fitness around the body's (the seeds' difference / sqrt 2), and
+    ``body_sd_<steps>``, the sd over bodies of their mean over the seeds."""
+    summary = {}
+    for task, by_body in results.items():
+        budgets = sorted(int(s) for s in next(iter(by_body.values())))
+        fit = {steps: np.array([by_body[i][steps] for i in sorted(by_body)]) for steps in budgets}  # bodies x seeds
+        full = fit[FULL][:, 0]
+        top = full >= np.median(full)
+        figures = {'bodies': len(full)}
+        for steps in budgets:
+            f = fit[steps]
+            figures[f'repeat_{steps}'], figures[f'repeat_{steps}_top'] = rho_pair(f[:, 0], f[:, 1], top)
+            if steps != FULL:
+                figures[f'vs_full_{steps}'], figures[f'vs_full_{steps}_top'] = rho_pair(f[:, 0], full, top)
+            figures[f'mean_{steps}'] = float(f.mean())
+            figures[f'noise_sd_{steps}'] = float(np.std(f[:, 0] - f[:, 1], ddof=1) / np.sqrt(2))
+            figures[f'body_sd_{steps}'] = float(np.std(f.mean(axis=1), ddof=1))
+        summary[task] = figures
+    return summary
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--tasks', nargs='+', default=['Pusher-v0'])
@@ -65,7 +89,14 @@ def main():
     parser.add_argument('--budgets', type=int, nargs='+', default=[6000])
     parser.add_argument('--workers', type=int, default=2)
     parser.add_argument('--seed', type=int, default=0, help='seed of the body sampler')
+    parser.add_argument('--summarize', metavar='FILE', help='only recompute the figures of a saved output (its last line)')
     args = parser.parse_args()
+    if args.summarize:
+        saved = json.loads(Path(args.summarize).read_text().strip().splitlines()[-1])
+        fitness = {task: {int(i): {int(s): f for s, f in by_steps.items()} for i, by_steps in by_body.items()}
+                   for task, by_body in saved['fitness'].items()}
+        print(json.dumps({'summary': summarize(fitness), 'fitness': saved['fitness']}))
+        return
     budgets = sorted(set(args.budgets) | {FULL})
     t0 = time.monotonic()
     with Pool(args.workers) as pool:
@@ -81,18 +112,8 @@ def main():
         for n, (task, index, by_steps) in enumerate(pool.imap_unordered(fitnesses, jobs), 1):
             results[task][index] = by_steps
             print(f'{n}/{len(jobs)} evaluated ({time.monotonic() - t0:.0f} s)', flush=True)
-    summary = {}
-    for task, by_body in results.items():
-        fit = {steps: np.array([by_body[i][steps] for i in sorted(by_body)]) for steps in budgets}  # bodies x seeds
-        full = fit[FULL][:, 0]
-        top = full >= np.median(full)
-        figures = {'bodies': len(full)}
-        for steps in budgets:
-            figures[f'repeat_{steps}'], figures[f'repeat_{steps}_top'] = rho_pair(fit[steps][:, 0], fit[steps][:, 1], top)
-            if steps != FULL:
-                figures[f'vs_full_{steps}'], figures[f'vs_full_{steps}_top'] = rho_pair(fit[steps][:, 0], full, top)
-            figures[f'mean_{steps}'] = float(fit[steps].mean())
-        summary[task] = figures
+    summary = summarize(results)
+    for task, figures in summary.items():
         print(task, ' '.join(f'{k} {v:.3f}' if isinstance(v, float) else f'{k} {v}' for k, v in figures.items()))
     print(json.dumps({'summary': summary, 'fitness': {task: {str(i): {str(s): f for s, f in by_steps.items()}
                                                              for i, by_steps in by_body.items()}
