@@ -26,7 +26,8 @@
 # per core of a random body, ~14-15 hours.
 # NOT YET FIT TO TELL METHODS APART (docs/bench.md, "How repeatable one open-loop evaluation is"): an
 # open-loop fitness depends on the evaluator's seed about as much as on the body, and on UpStepper-v0 and
-# PlatformJumper-v0 open-loop gaits stop at the first obstacle (a GA's population all at ~1.5).
+# PlatformJumper-v0 open-loop gaits stop at the first obstacle (a GA's population all at ~1.5); the other
+# medium and hard tasks of Table I are no better.
 seeds: [0, 1, 2, 3, 4]
 budget:
   Pusher-v0: 100                 # easy
