@@ -42,15 +42,13 @@ def fitnesses(job):
 
 def ga_population(job):
     """(task, the final population of a cheap GA run on it)."""
+    from pgde_evolver.bench import make_evaluate_batch
     from pgde_evolver.config import EvolutionConfig
-    from pgde_evolver.loop import EvalResult, run_evolution
+    from pgde_evolver.loop import run_evolution
     task, budget = job
-
-    def evaluate_batch(candidates):
-        return [EvalResult(c, evaluate_body(c.body, f'pgde/{task}', 'open_loop', GA_STEPS, c.seed).fitness, True)
-                for c in candidates]
     config = EvolutionConfig(method='ga', task=f'pgde/{task}', budget=budget, population_size=GA_POPULATION,
                              offspring_per_generation=GA_POPULATION // 2, seed=0, run_id=f'budget-{task}')
+    evaluate_batch = make_evaluate_batch(config.task, 'open_loop', GA_STEPS)
     return task, [c.body for c in run_evolution(config, evaluate_batch, progress=None).population]
 
 
