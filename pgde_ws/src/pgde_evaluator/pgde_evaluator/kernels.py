@@ -1,5 +1,5 @@
-"""The loops that run after every Chipmunk substep (sim.EdgeLimits, SelfContact, TerrainCorners), compiled
-with numba.
+"""The loops that run after every Chipmunk substep (sim.EdgeLimits, LimitFriction, SelfContact,
+TerrainCorners), compiled with numba.
 
 Each substep touches a few hundred numbers; in numpy that is a dozen or more calls of ~1 us each per rule,
 most of an env step's time, so the rules are written here as plain loops over edges and (point, voxel)
@@ -23,7 +23,9 @@ def limits(state, ends, fixed, low, high, half_share, move, count):
     """EdgeLimits: every edge (point rows ``ends`` (E, 2), -1 for a pinned end at ``fixed`` (E, 2, 2))
     longer than ``high`` or shorter than ``low`` has its ends moved towards or away from each other by
     ``half_share`` of the excess each; a point at several such edges takes the mean of their moves.
-    ``move`` (N, 2) and ``count`` (N,) are zeroed scratch, left zeroed.  True if any point moved."""
+    ``move`` (N, 2) is left holding the move of every point (zero where none); ``count`` (N,) is zeroed
+    scratch, left zeroed.  True if any point moved."""
+    move[:] = 0.0
     moved = False
     for e in range(len(ends)):
         i, j = ends[e, 0], ends[e, 1]
@@ -46,10 +48,54 @@ def limits(state, ends, fixed, low, high, half_share, move, count):
     if moved:
         for p in range(len(count)):
             if count[p] > 0.0:
-                state[p, 0] -= move[p, 0] / count[p]
-                state[p, 1] -= move[p, 1] / count[p]
-                move[p, 0] = move[p, 1] = count[p] = 0.0
+                move[p, 0] /= -count[p]
+                move[p, 1] /= -count[p]
+                state[p, 0] += move[p, 0]
+                state[p, 1] += move[p, 1]
+                count[p] = 0.0
     return moved
+
+
+@_jit
+def limit_friction(state, move, inv_mass, body_ids, rows, a_ids, b_ids, impulses, per_speed, substep_dt):
+    """LimitFriction: for every contact (bodies ``a_ids``/``b_ids``, (C,) Chipmunk ids; ``impulses`` (C, 4):
+    total impulse x, y and normal x, y of the substep just stepped) whose bodies moved apart along it by the
+    travel limits (``move`` (N, 2), by state row), the friction impulse that a tangential speed of that move
+    over the substep meets, ``per_speed`` x speed x normal impulse / ``substep_dt``, against the move: each
+    body's velocity changes by it times its ``inv_mass`` (N,), in opposite directions.  ``body_ids`` (sorted)
+    and ``rows`` map Chipmunk ids to state rows; a body not in it (terrain, the surface anchor) does not move.
+    True if any velocity changed."""
+    kicked = False
+    for c in range(len(a_ids)):
+        ra, rb = _row(body_ids, rows, a_ids[c]), _row(body_ids, rows, b_ids[c])
+        if ra < 0 and rb < 0:
+            continue
+        nx, ny = impulses[c, 2], impulses[c, 3]
+        tx, ty = -ny, nx
+        d_t = 0.0
+        if ra >= 0:
+            d_t += move[ra, 0] * tx + move[ra, 1] * ty
+        if rb >= 0:
+            d_t -= move[rb, 0] * tx + move[rb, 1] * ty
+        normal_impulse = abs(impulses[c, 0] * nx + impulses[c, 1] * ny)
+        if d_t == 0.0 or normal_impulse == 0.0:
+            continue
+        kick = -per_speed * d_t * normal_impulse / substep_dt
+        if ra >= 0:
+            state[ra, 2] += kick * tx * inv_mass[ra]
+            state[ra, 3] += kick * ty * inv_mass[ra]
+        if rb >= 0:
+            state[rb, 2] -= kick * tx * inv_mass[rb]
+            state[rb, 3] -= kick * ty * inv_mass[rb]
+        kicked = True
+    return kicked
+
+
+@_jit
+def _row(body_ids, rows, body_id):
+    """The state row of the body with Chipmunk id ``body_id``, or -1."""
+    i = np.searchsorted(body_ids, body_id)
+    return rows[i] if i < len(body_ids) and body_ids[i] == body_id else -1
 
 
 @_jit

@@ -308,11 +308,52 @@ class EdgeLimits:
             share.append(0.5 * np.where(rigid, 1.0, LIMIT_CORRECTION))
         self.ends, self.fixed, self.low, self.high, self.half_share = map(np.concatenate, (ends, fixed, low, high, share))
         n_rows = max((soft.sl.stop for soft in meshes), default=0)
-        self._move, self._count = np.zeros((n_rows, 2)), np.zeros(n_rows)      # the kernel's scratch
+        self.moves, self._count = np.zeros((n_rows, 2)), np.zeros(n_rows)      # the last pass's moves; scratch
 
     def apply(self, state: np.ndarray) -> bool:
-        """Move the points of ``state`` (rows x, y, vx, vy of every body, changed in place); True if any moved."""
-        return kernels.limits(state, self.ends, self.fixed, self.low, self.high, self.half_share, self._move, self._count)
+        """Move the points of ``state`` (rows x, y, vx, vy of every body, changed in place); True if any moved.
+        ``moves`` then holds each row's move (zero where none)."""
+        return kernels.limits(state, self.ends, self.fixed, self.low, self.high, self.half_share, self.moves, self._count)
+
+
+class LimitFriction:
+    """The friction that the travel limits' moves meet, applied after every substep in which they moved a point.
+
+    EvoGym's friction acts against a point's "true" velocity, its position change over the substep, and that
+    change holds the travel limits' moves (positions only).  A foot moved along the ground by a limit, as
+    every gait that drives its actuators into the limits does, so meets the same viscous friction as a foot
+    that slides; without it, it would slide by the limits for free.  Here the friction of the model
+    (``Physics.friction_per_speed`` x speed x load; the part at rest is a Chipmunk friction, which does not
+    see the moves) is applied to the speed of each contact's move over the substep: its impulse, against the
+    move, changes the two bodies' velocities (the normal impulse of the contact is Chipmunk's of the substep
+    just stepped; :func:`kernels.limit_friction`).
+    """
+
+    FIELDS = pymunk.batch.ArbiterFields.BODY_A_ID | pymunk.batch.ArbiterFields.BODY_B_ID | \
+        pymunk.batch.ArbiterFields.TOTAL_IMPULSE | pymunk.batch.ArbiterFields.NORMAL
+
+    def __init__(self, bodies, per_speed: float, substep_dt: float):
+        ids = np.array([b.id for b in bodies], dtype=np.int64)
+        order = np.argsort(ids)
+        self.body_ids, self.rows = ids[order], order.astype(np.int64)
+        self.inv_mass = np.array([1.0 / b.mass for b in bodies])
+        self.per_speed, self.substep_dt = per_speed, substep_dt
+        layout = pymunk.batch.get_arbiter_layout(self.FIELDS)
+        # a contact's floats: total impulse x, y, then its normal x, y (the kernel reads them so)
+        assert layout.fields[pymunk.batch.ArbiterFields.TOTAL_IMPULSE] == (0, 2)
+        assert layout.fields[pymunk.batch.ArbiterFields.NORMAL] == (2, 2)
+        self._buf = pymunk.batch.Buffer()
+
+    def apply(self, space: pymunk.Space, state: np.ndarray, moves: np.ndarray) -> bool:
+        """Change the velocities of ``state`` (in place) by the friction against ``moves``; True if any changed."""
+        if self.per_speed == 0.0:
+            return False
+        self._buf.clear()
+        pymunk.batch.get_space_arbiters(space, self.FIELDS, self._buf)
+        ids = np.frombuffer(self._buf.int_buf(), dtype=np.int64).reshape(-1, 2)
+        impulses = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(-1, 4)
+        return kernels.limit_friction(state, moves, self.inv_mass, self.body_ids, self.rows, ids[:, 0], ids[:, 1],
+                                      impulses, self.per_speed, self.substep_dt)
 
 
 class SelfContact:
@@ -525,6 +566,7 @@ class World:
         self._act_rest = mesh.rest[mesh.act_springs]
         self._act_matrix = mesh.act_matrix
         self._limits = EdgeLimits([self.robot, *self.objects])
+        self._limit_friction = LimitFriction(self._bodies, physics.friction_per_speed, self._substep_dt)
         self._self_contact = SelfContact(self.robot, physics.contact_restitution)
         covered = [cell for soft in self.objects for cell in _cells(soft.mesh)]
         self._terrain_corners = TerrainCorners(self.robot, convex_corners(terrain_boxes, covered), physics.contact_restitution)
@@ -632,7 +674,10 @@ class World:
         for _ in range(self.physics.substeps):
             _space_step(self._cp_space, self._substep_dt)
             state = self._state_batch.read(self.space)
-            if self._limits.apply(state) | self._self_contact.apply(state) | self._terrain_corners.apply(state):
+            limited = self._limits.apply(state)
+            if limited:
+                self._limit_friction.apply(self.space, state, self._limits.moves)
+            if limited | self._self_contact.apply(state) | self._terrain_corners.apply(state):
                 self._state_batch.write(self.space)
         self.time += ENV_DT
         self._read()

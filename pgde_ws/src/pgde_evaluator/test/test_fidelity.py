@@ -14,7 +14,8 @@ from pgde_evaluator import bench_fidelity, calibrate, fidelity, sim
 REF = fidelity.load_reference()
 
 # The CI-sized check: Walker-v0, the first 24 bodies x 5 moving gaits (about 15 s on 2 cores).  At the shipped
-# constants these pairs measure rho_dx 0.85, rho_best_gait 0.88, scale 0.99 (with friction 0.05: 0.83 /
+# constants these pairs measure rho_dx 0.84, rho_best_gait 0.87, scale 0.99 (before the friction of the travel
+# limits' moves, LimitFriction: 0.85 / 0.88 / 0.99; with friction 0.05: 0.83 /
 # 0.88 / 1.00; at 3 substeps 0.85 / 0.84 / 0.99; with contact circles of radius 0.035: 0.81 / 0.79 / 1.06;
 # with circles between the robot's points for its self-contact: 0.70 / 0.75 / 1.10; with Chipmunk joints
 # for the travel limits and Coulomb friction 0.4: 0.57 / 0.76 / 0.97; the simulator before any
@@ -95,8 +96,9 @@ def test_ci_sized_fidelity_check():
 
 def test_symmetric_bodies_under_symmetric_gaits_stay_nearly_put():
     # solid_h_act, solid_v_act and checker_h_v under rowwave25 and sync25 (left-right symmetric):
-    # EvoGym moves them 1.4 voxels on average, ours 0.84 at the shipped constants (2.3 at 3 substeps; 3.5 with contact circles
-    # of radius 0.035, which pushed solid_h_act under sync25 15.9 voxels to the left, off the terrain's
+    # EvoGym moves them 1.4 voxels on average, ours 0.72 at the shipped constants (0.84 before LimitFriction; 2.3 at
+    # 3 substeps; 3.5 with contact circles of radius 0.035, which pushed solid_h_act under sync25 15.9 voxels to
+    # the left, off the terrain's
     # rounded end).  Chipmunk's sequential solver breaks the symmetry a little, and EvoGym's
     # position-only travel limits, which we now share, amplify any turn (docs/simulator.md); with joints
     # for the limits it was 1.9, and with 4 solver iterations 6.3.

@@ -129,6 +129,7 @@ def test_travel_limits_move_the_ends_of_an_edge_back_by_a_share_of_the_excess():
     limits, state = _edges([(0.0, 0.0), (0.15, 0.0)], [(0, 1)], sim.SOFT_LIMIT)
     assert limits.apply(state)
     np.testing.assert_allclose(state[:, 0], [0.01, 0.14])
+    np.testing.assert_allclose(limits.moves, [(0.01, 0.0), (-0.01, 0.0)])    # what LimitFriction reads
     # a pinned end stays where it is; only the other end moves
     limits, state = _edges([(0.0, 0.0), (0.15, 0.0)], [(0, 1)], sim.SOFT_LIMIT, pinned=[0])
     assert limits.apply(state)
@@ -147,6 +148,53 @@ def test_travel_limits_move_the_ends_of_an_edge_back_by_a_share_of_the_excess():
     before = state.copy()
     assert not limits.apply(state)
     np.testing.assert_array_equal(state, before)
+    assert not limits.moves.any()
+
+
+def _contact(a_row, b_row, normal, normal_impulse, moves, inv_mass=(1.0, 1.0)):
+    """kernels.limit_friction over one contact between bodies of state rows ``a_row`` and ``b_row`` (-1: terrain)."""
+    state = np.zeros((2, 4))
+    ids, rows = np.array([10, 20], dtype=np.int64), np.array([0, 1], dtype=np.int64)
+    body_id = {-1: 99, 0: 10, 1: 20}
+    impulse = np.array([[normal[0] * normal_impulse, normal[1] * normal_impulse, normal[0], normal[1]]])
+    kicked = sim.kernels.limit_friction(state, np.asarray(moves, float), np.asarray(inv_mass, float), ids, rows,
+                                        np.array([body_id[a_row]]), np.array([body_id[b_row]]), impulse, 0.1, 5e-4)
+    return kicked, state[:, 2:]
+
+
+def test_a_move_of_the_travel_limits_along_a_contact_meets_the_friction_of_that_speed():
+    # a point on the ground (normal up, normal impulse 0.055: its weight over a 0.5-ms substep) moved 0.001
+    # to the right by a limit slides at 2 units/s for the substep: friction 0.1 x 2 x 110 against it
+    kicked, vel = _contact(0, -1, (0.0, 1.0), 0.055, [(0.001, 0.0), (0.0, 0.0)])
+    assert kicked
+    np.testing.assert_allclose(vel[0], (-0.1 * 2.0 * 110.0 * 5e-4, 0.0))
+    np.testing.assert_array_equal(vel[1], (0.0, 0.0))
+    # the normal's sign does not matter, nor which body is a
+    np.testing.assert_allclose(_contact(-1, 0, (0.0, -1.0), 0.055, [(0.001, 0.0), (0.0, 0.0)])[1], vel)
+    # between two moving bodies the relative move counts, and the two impulses are opposite
+    kicked, vel = _contact(0, 1, (0.0, 1.0), 0.055, [(0.001, 0.0), (-0.001, 0.0)], inv_mass=(1.0, 0.25))
+    np.testing.assert_allclose(vel[0], (-0.1 * 4.0 * 110.0 * 5e-4, 0.0))
+    np.testing.assert_allclose(vel[0] * 1.0 + vel[1] / 0.25, 0.0, atol=1e-15)
+    # a move along the normal, or a contact that carried nothing, meets no friction
+    assert not _contact(0, -1, (0.0, 1.0), 0.055, [(0.0, 0.001), (0.0, 0.0)])[0]
+    assert not _contact(0, -1, (0.0, 1.0), 0.0, [(0.001, 0.0), (0.0, 0.0)])[0]
+
+
+def test_feet_moved_by_the_travel_limits_on_the_ground_meet_friction_and_in_the_air_none():
+    # a bar of horizontal actuators stretched to 1.6 hits the +25 % limit every substep; standing on the
+    # ground its bottom points are moved along it, in the air nothing touches
+    def kicks(start_voxel, terrain):
+        world = sim.World(np.full((1, 3), H_ACT), start_voxel, terrain_boxes=terrain)
+        calls = []
+        apply = world._limit_friction.apply
+        world._limit_friction.apply = lambda *args: calls.append(apply(*args)) or calls[-1]
+        for _ in range(40):
+            world.step(np.full(world.n_actuators, 1.6))
+        return calls
+    on_ground = kicks((3, 1), GROUND)
+    assert on_ground and any(on_ground)
+    in_the_air = kicks((3, 30), ())
+    assert in_the_air and not any(in_the_air)
 
 
 def test_a_cluster_of_rigid_voxels_under_hard_actuation_holds_together():
