@@ -14,7 +14,7 @@ from pgde_core import sample_random_body
 from pgde_core.processes import wait_for
 from pgde_core.ros_conversion import body_to_msg
 from pgde_evolver.loop import Candidate
-from pgde_evolver.ros_clients import EvaluatorPool
+from pgde_evolver.ros_clients import EvaluatorPool, SafeActionClient
 from pgde_interfaces.action import EvaluateMorphology
 
 from ros_testing import ros2_run
@@ -58,9 +58,8 @@ def test_capacity_three_gets_three_goals_at_once_with_the_results_of_capacity_on
 
 
 def test_a_full_evaluator_rejects_the_goal_beyond_its_capacity(ros_node, processes):
-    from rclpy.action import ActionClient
     start_evaluator(processes, 'pair', 2)
-    client = ActionClient(ros_node, EvaluateMorphology, '/pgde/pair/evaluate')
+    client = SafeActionClient(ros_node, EvaluateMorphology, '/pgde/pair/evaluate')
     assert client.wait_for_server(timeout_sec=WAIT_S)
     handles = []
     for c in candidates(3):  # one after another, each answered before the next is sent
@@ -85,9 +84,8 @@ def test_a_capacity_below_one_stops_the_node_with_a_clear_message(processes, val
 
 
 def test_a_dead_worker_fails_its_goal_only_and_is_replaced(ros_node, processes):
-    from rclpy.action import ActionClient
     node = start_evaluator(processes, 'fragile', 2)
-    client = ActionClient(ros_node, EvaluateMorphology, '/pgde/fragile/evaluate')
+    client = SafeActionClient(ros_node, EvaluateMorphology, '/pgde/fragile/evaluate')
     assert client.wait_for_server(timeout_sec=WAIT_S)
     assert wait_for(lambda: 'serving' in node.output(), WAIT_S)
     long, short = candidates(2)

@@ -5,10 +5,10 @@ import numpy as np
 
 from pgde_core.ros_conversion import body_to_msg
 from pgde_core.processes import wait_for
+from pgde_evolver.ros_clients import SafeActionClient
 from pgde_interfaces.action import EvaluateMorphology
 from pgde_interfaces.msg import Morphology
 from pgde_interfaces.srv import GenerateOffspring
-from rclpy.action import ActionClient
 
 from fuzz_inputs import GOOD_BODY, bad_body, bad_fitness
 from ros_testing import record_reliability, ros2_run
@@ -41,7 +41,9 @@ def bad_goal(rng):
 def test_evaluator_survives_malformed_goals(ros_node, processes):
     node = processes.start(ros2_run('pgde_evaluator', 'evaluator', '--ros-args', '-r', '__node:=fuzzed',
                                     '-p', 'mode:=open_loop'), 'fuzzed')
-    client = ActionClient(ros_node, EvaluateMorphology, '/pgde/fuzzed/evaluate')
+    # the evolver's client: rclpy 7.1's own can lose a fast answer (an error result) to the race of rclpy #1123
+    # between this thread sending and the executor's thread taking the answer (seen once in CI, under load)
+    client = SafeActionClient(ros_node, EvaluateMorphology, '/pgde/fuzzed/evaluate')
     assert client.wait_for_server(timeout_sec=30), node.output()
     rng = np.random.default_rng(0)
     errors = []

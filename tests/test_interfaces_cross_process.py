@@ -8,10 +8,10 @@ import numpy as np
 from pgde_core import SPEED_BOT, body_hash
 from pgde_core.processes import wait_for
 from pgde_core.ros_conversion import body_from_msg, body_to_msg
+from pgde_evolver.ros_clients import SafeActionClient
 from pgde_interfaces.action import EvaluateMorphology
 from pgde_interfaces.msg import MorphologyBatch
 from pgde_interfaces.srv import GenerateOffspring
-from rclpy.action import ActionClient
 
 from ros_testing import TESTS_DIR
 
@@ -32,7 +32,7 @@ def test_topic_service_action_round_trip(ros_node, processes):
     assert all(np.array_equal(body_from_msg(b), BODY) for b in response.bodies)
 
     # action, with feedback
-    action = ActionClient(ros_node, EvaluateMorphology, '/pgde_test/evaluate')
+    action = SafeActionClient(ros_node, EvaluateMorphology, '/pgde_test/evaluate')  # rclpy #1123: test_fuzz.py
     assert action.wait_for_server(timeout_sec=20)
     feedback = []
     goal = EvaluateMorphology.Goal(body=body_to_msg(BODY), task='pgde/Walker-v0', train_steps=10, seed=7)
