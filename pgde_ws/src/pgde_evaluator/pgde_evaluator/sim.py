@@ -243,33 +243,52 @@ class RigidObject:
     angle: float = 0.0
 
 
-class BodyBatch:
-    """One set of fields of every body in a space, read and written through pymunk.batch as a numpy
-    array (a row per body: dynamic bodies first, in the order they were added, then statics).
+class BatchedCall:
+    """A pymunk.batch iteration over a space whose set-up is built once, with numpy views of its buffer.
 
-    pymunk's get/set_space_bodies build their call's set-up anew each time, a third of the cost of a
-    call at this size; it is built once here.  The buffer keeps its memory across reads, so the numpy
-    view is made again only when that memory moved; it is overwritten by the next read.
+    pymunk's get_space_bodies / set_space_bodies / get_space_arbiters build their call's set-up anew each
+    time, a third of the cost of a call at this size.  The buffer keeps its memory across calls, so a view
+    of all of it is made again only when that memory moved, and each call's rows are a slice of it; they
+    are overwritten by the next call.
     """
 
-    def __init__(self, fields: pymunk.batch.BodyFields, floats_per_body: int):
+    def __init__(self, fields: int, floats_per_row: int, ints_per_row: int = 0):
         self._buf = pymunk.batch.Buffer()
         self._data = pymunk.batch.ffi.new('pmBatchedData *')
-        self._data.fields = fields.value
+        self._data.fields = fields
         self._data.floatArray, self._data.intArray = self._buf._float_arr, self._buf._int_arr
+        self._widths = {'float': floats_per_row, 'int': ints_per_row}
+        self._views = {}                            # 'float' / 'int' -> (memory, capacity, view)
+
+    def _call(self, each, space: pymunk.Space, func) -> None:
+        self._buf.clear()
+        each(space._space, func, self._data)
+
+    def _rows(self, kind: str) -> np.ndarray:
+        """This call's rows of the buffer's floats or ints, (n, width)."""
+        array, width = getattr(self._buf, f'_{kind}_arr'), self._widths[kind]
+        memory, capacity, view = self._views.get(kind, (None, 0, None))
+        if array.arr != memory or array.max != capacity:
+            memory, capacity = array.arr, array.max
+            whole = np.frombuffer(pymunk.batch.ffi.buffer(memory, 8 * capacity),      # cpFloat, uintptr_t: 8 bytes
+                                  dtype=np.float64 if kind == 'float' else np.int64)
+            view = whole[:capacity - capacity % width].reshape(-1, width)
+            self._views[kind] = memory, capacity, view
+        return view[:array.num // width]
+
+
+class BodyBatch(BatchedCall):
+    """One set of fields of every body in a space, read and written through pymunk.batch as a numpy
+    array (a row per body: dynamic bodies first, in the order they were added, then statics)."""
+
+    def __init__(self, fields: pymunk.batch.BodyFields, floats_per_body: int):
+        super().__init__(fields.value, floats_per_body)
         self._get = pymunk.batch.ffi.addressof(pymunk.batch.lib, 'pmSpaceBodyGetIteratorFuncBatched')
         self._set = pymunk.batch.ffi.addressof(pymunk.batch.lib, 'pmSpaceBodySetIteratorFuncBatched')
-        self._width = floats_per_body
-        self._view = self._view_ptr = None
 
     def read(self, space: pymunk.Space) -> np.ndarray:
-        self._buf.clear()
-        pymunk.batch.lib.cpSpaceEachBody(space._space, self._get, self._data)
-        floats = self._buf._float_arr
-        if self._view is None or floats.arr != self._view_ptr:
-            self._view_ptr = floats.arr
-            self._view = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(-1, self._width)
-        return self._view
+        self._call(pymunk.batch.lib.cpSpaceEachBody, space, self._get)
+        return self._rows('float')
 
     def write(self, space: pymunk.Space) -> None:
         """Set every body from the view's values, as the last read left them or as changed since."""
@@ -277,6 +296,27 @@ class BodyBatch:
         count, floats.num = floats.num, 0          # the set iterator reads from the start
         pymunk.batch.lib.cpSpaceEachBody(space._space, self._set, self._data)
         floats.num = count
+
+
+class ContactBatch(BatchedCall):
+    """Every contact of a space's last step: its two bodies' Chipmunk ids, and its total impulse x, y and
+    normal x, y, through pymunk.batch."""
+
+    FIELDS = pymunk.batch.ArbiterFields.BODY_A_ID | pymunk.batch.ArbiterFields.BODY_B_ID | \
+        pymunk.batch.ArbiterFields.TOTAL_IMPULSE | pymunk.batch.ArbiterFields.NORMAL
+
+    def __init__(self):
+        layout = pymunk.batch.get_arbiter_layout(self.FIELDS)
+        if (layout.fields[pymunk.batch.ArbiterFields.TOTAL_IMPULSE] != (0, 2)
+                or layout.fields[pymunk.batch.ArbiterFields.NORMAL] != (2, 2)):
+            raise RuntimeError(f'pymunk.batch packs a contact otherwise than sim.ContactBatch reads it: {layout.fields}')
+        super().__init__(self.FIELDS.value, 4, 2)
+        self._get = pymunk.batch.ffi.addressof(pymunk.batch.lib, 'pmSpaceArbiterIteratorFuncBatched')
+
+    def read(self, space: pymunk.Space) -> tuple:
+        """(ids (C, 2), impulses and normals (C, 4))."""
+        self._call(pymunk.batch.lib.cpSpaceEachCachedArbiter, space, self._get)
+        return self._rows('int'), self._rows('float')
 
 
 class EdgeLimits:
@@ -326,11 +366,8 @@ class LimitFriction:
     (``Physics.friction_per_speed`` x speed x load; the part at rest is a Chipmunk friction, which does not
     see the moves) is applied to the speed of each contact's move over the substep: its impulse, against the
     move, changes the two bodies' velocities (the normal impulse of the contact is Chipmunk's of the substep
-    just stepped; :func:`kernels.limit_friction`).
+    just stepped, read with :class:`ContactBatch`; :func:`kernels.limit_friction`).
     """
-
-    FIELDS = pymunk.batch.ArbiterFields.BODY_A_ID | pymunk.batch.ArbiterFields.BODY_B_ID | \
-        pymunk.batch.ArbiterFields.TOTAL_IMPULSE | pymunk.batch.ArbiterFields.NORMAL
 
     def __init__(self, bodies, per_speed: float, substep_dt: float):
         ids = np.array([b.id for b in bodies], dtype=np.int64)
@@ -338,20 +375,13 @@ class LimitFriction:
         self.body_ids, self.rows = ids[order], order.astype(np.int64)
         self.inv_mass = np.array([1.0 / b.mass for b in bodies])
         self.per_speed, self.substep_dt = per_speed, substep_dt
-        layout = pymunk.batch.get_arbiter_layout(self.FIELDS)
-        # a contact's floats: total impulse x, y, then its normal x, y (the kernel reads them so)
-        assert layout.fields[pymunk.batch.ArbiterFields.TOTAL_IMPULSE] == (0, 2)
-        assert layout.fields[pymunk.batch.ArbiterFields.NORMAL] == (2, 2)
-        self._buf = pymunk.batch.Buffer()
+        self._contacts = ContactBatch()
 
     def apply(self, space: pymunk.Space, state: np.ndarray, moves: np.ndarray) -> bool:
         """Change the velocities of ``state`` (in place) by the friction against ``moves``; True if any changed."""
         if self.per_speed == 0.0:
             return False
-        self._buf.clear()
-        pymunk.batch.get_space_arbiters(space, self.FIELDS, self._buf)
-        ids = np.frombuffer(self._buf.int_buf(), dtype=np.int64).reshape(-1, 2)
-        impulses = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(-1, 4)
+        ids, impulses = self._contacts.read(space)
         return kernels.limit_friction(state, moves, self.inv_mass, self.body_ids, self.rows, ids[:, 0], ids[:, 1],
                                       impulses, self.per_speed, self.substep_dt)
 
