@@ -321,7 +321,8 @@ class ContactBatch(BatchedCall):
 
 class EdgeLimits:
     """EvoGym's travel limits, applied after every substep to the points of ``meshes`` (SoftBodies; their
-    moving points are the rows ``sl`` of the state arrays, pinned points stay where they are).
+    moving points are the rows ``sl`` of the state arrays, of ``n_rows`` in all; pinned points stay where they
+    are).
 
     An edge past +-25 % of its initial length has both ends moved towards (or away from) each other by
     half of ``LIMIT_CORRECTION`` times the excess; an edge of a rigid voxel past +-3 % by half of all
@@ -333,7 +334,7 @@ class EdgeLimits:
     share; :func:`kernels.limits` does the pass.
     """
 
-    def __init__(self, meshes):
+    def __init__(self, meshes, n_rows: int):
         ends, fixed = [np.zeros((0, 2), dtype=np.int64)], [np.zeros((0, 2, 2))]     # seeds: no meshes, no edges
         low, high, share = [np.zeros(0)], [np.zeros(0)], [np.zeros(0)]
         for soft in meshes:
@@ -347,7 +348,7 @@ class EdgeLimits:
             high.append(rest * (1 + limit))
             share.append(0.5 * np.where(rigid, 1.0, LIMIT_CORRECTION))
         self.ends, self.fixed, self.low, self.high, self.half_share = map(np.concatenate, (ends, fixed, low, high, share))
-        n_rows = max((soft.sl.stop for soft in meshes), default=0)
+        # a row for every dynamic body, not only the meshes': LimitFriction looks up any contact's bodies here
         self.moves, self._count = np.zeros((n_rows, 2)), np.zeros(n_rows)      # the last pass's moves; scratch
 
     def apply(self, state: np.ndarray) -> bool:
@@ -595,7 +596,7 @@ class World:
         self._act_springs = [self.robot.springs[i]._constraint for i in mesh.act_springs]
         self._act_rest = mesh.rest[mesh.act_springs]
         self._act_matrix = mesh.act_matrix
-        self._limits = EdgeLimits([self.robot, *self.objects])
+        self._limits = EdgeLimits([self.robot, *self.objects], self._n_dyn)
         self._limit_friction = LimitFriction(self._bodies, physics.friction_per_speed, self._substep_dt)
         self._self_contact = SelfContact(self.robot, physics.contact_restitution)
         covered = [cell for soft in self.objects for cell in _cells(soft.mesh)]

@@ -121,7 +121,7 @@ def _edges(points, springs, limit, pinned=()):
     soft = sim.SoftBody(mesh=mesh, sl=slice(0, int((~is_pinned).sum())), pinned=is_pinned, dyn_index=dyn_index)
     state = np.zeros(((~is_pinned).sum(), 4))
     state[:, :2] = points[~is_pinned]
-    return sim.EdgeLimits([soft]), state
+    return sim.EdgeLimits([soft], len(state)), state
 
 
 def test_travel_limits_move_the_ends_of_an_edge_back_by_a_share_of_the_excess():
