@@ -64,10 +64,17 @@ def limit_friction(state, move, inv_mass, body_ids, rows, a_ids, b_ids, impulses
     over the substep meets, ``per_speed`` x speed x normal impulse / ``substep_dt``, against the move: each
     body's velocity changes by it times its ``inv_mass`` (N,), in opposite directions.  ``body_ids`` (sorted)
     and ``rows`` map Chipmunk ids to state rows; a body not in it (terrain, the surface anchor) does not move.
-    True if any velocity changed."""
+    Chipmunk lists the contacts in the order of a hash of memory addresses, which differs from run to run, and
+    a body in several contacts sums their impulses: so they are applied in an order of their own values
+    (:func:`_contact_order`), which makes the sums, and the run, the same every time.  True if any velocity
+    changed."""
+    n = len(a_ids)
+    row_a, row_b = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+    for c in range(n):
+        row_a[c], row_b[c] = _row(body_ids, rows, a_ids[c]), _row(body_ids, rows, b_ids[c])
     kicked = False
-    for c in range(len(a_ids)):
-        ra, rb = _row(body_ids, rows, a_ids[c]), _row(body_ids, rows, b_ids[c])
+    for c in _contact_order(row_a, row_b, impulses):
+        ra, rb = row_a[c], row_b[c]
         if ra < 0 and rb < 0:
             continue
         nx, ny = impulses[c, 2], impulses[c, 3]
@@ -89,6 +96,33 @@ def limit_friction(state, move, inv_mass, body_ids, rows, a_ids, b_ids, impulses
             state[rb, 3] -= kick * ty * inv_mass[rb]
         kicked = True
     return kicked
+
+
+@_jit
+def _contact_order(row_a, row_b, impulses):
+    """The contacts' indices sorted by (row a, row b, impulse x, y, normal x, y): an insertion sort, as there
+    are tens of them; contacts equal in all of these add the same impulses, so their order does not matter."""
+    order = np.arange(len(row_a))
+    for i in range(1, len(order)):
+        c = order[i]
+        j = i - 1
+        while j >= 0 and _before(c, order[j], row_a, row_b, impulses):
+            order[j + 1] = order[j]
+            j -= 1
+        order[j + 1] = c
+    return order
+
+
+@_jit
+def _before(c, d, row_a, row_b, impulses):
+    if row_a[c] != row_a[d]:
+        return row_a[c] < row_a[d]
+    if row_b[c] != row_b[d]:
+        return row_b[c] < row_b[d]
+    for k in range(4):
+        if impulses[c, k] != impulses[d, k]:
+            return impulses[c, k] < impulses[d, k]
+    return False
 
 
 @_jit

@@ -422,3 +422,12 @@ def test_the_robot_stays_on_top_of_a_sagging_deck():
         else:
             assert shape.body.body_type == pymunk.Body.DYNAMIC
     assert any(deck.pinned[surface.carrier]) and not all(deck.pinned[surface.carrier])
+
+
+def test_an_episode_with_many_contacts_on_a_soft_deck_repeats_exactly():
+    # Chipmunk lists its contacts in an order that changes with memory addresses; a robot point on
+    # BridgeWalker's deck touches several surface segments at once, so LimitFriction's sums depended on that
+    # order and the same episode came out differently (by 1e-11 at first) within one process
+    body, gait = fidelity.load_reference()['bodies'][3], fidelity.load_reference()['gaits'][1]
+    runs = [fidelity.replay('BridgeWalker-v0', body, gait)[0] for _ in range(3)]
+    assert len({(e.dx, e.ret, e.ended_at) for e in runs}) == 1, [e.dx for e in runs]
