@@ -126,6 +126,9 @@ def main(argv=None) -> None:
             trials, best, same = earlier['trials'], earlier['best'], (earlier['tasks'], earlier['every'])
         except (OSError, ValueError, KeyError, TypeError) as e:
             parser.error(f'--start {args.start}: not a calibrate output ({e!r})')
+        if set(best['physics']) != {f.name for f in dataclasses.fields(sim.Physics)}:
+            parser.error(f'--start {args.start} was written for a model with other constants '
+                         f'({sorted(best["physics"])}); start a new search')
         if same != (args.tasks, args.every):
             parser.error(f'--start {args.start} was scored on tasks {same[0]} with --every {same[1]}; '
                          'give the same --tasks and --every, or its scores do not compare')

@@ -52,6 +52,9 @@ def test_gait_actions_follow_the_reference_formula():
     assert actions[t, i] == pytest.approx(1.1 + 0.5 * math.sin(2 * math.pi * t / 12 + 2 * math.pi * cols[i] / 5))
     rest = next(g for g in REF['gaits'] if g['period'] is None)
     assert (fidelity.gait_actions(body, rest, 3) == 1.0).all()
+    # a perturbed gait (tools/fidelity_ceiling.py) carries its own amplitude and period
+    changed = fidelity.gait_actions(body, dict(gait, amplitude=0.48, period=12.5), 20)
+    assert changed[t, i] == pytest.approx(1.1 + 0.48 * math.sin(2 * math.pi * t / 12.5 + 2 * math.pi * cols[i] / 5))
 
 
 def test_validation_part_is_every_body_3_mod_4():
@@ -138,7 +141,10 @@ def test_local_search_keeps_only_moves_that_gain(tmp_path, monkeypatch):
     calibrate.main(['--search', 'local', '--start', str(out), '--workers', '1', '--out', str(again)])
     assert json.loads(again.read_text())['trials'] == result['trials']
     (tmp_path / 'bad.json').write_text('{"trials": [')
-    for bad in (['--start', str(tmp_path / 'bad.json')], ['--start', str(out), '--every', '2']):
+    older_model = dict(result, best=dict(result['best'], physics=dict(best, spring_damping=0.5)))   # a constant no longer in the model
+    (tmp_path / 'older.json').write_text(json.dumps(older_model))
+    for bad in (['--start', str(tmp_path / 'bad.json')], ['--start', str(out), '--every', '2'],
+                ['--start', str(tmp_path / 'older.json')]):
         with pytest.raises(SystemExit):
             calibrate.main(['--search', 'local', '--workers', '1', '--out', str(tmp_path / 'x.json'), *bad])
 
