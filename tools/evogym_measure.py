@@ -14,6 +14,10 @@ env steps, the robot's mean point every 25 steps, in voxels).  The output file i
 ``python -m pgde_evaluator.bench_fidelity --extra FILE``: a second, independent check of a model
 that was chosen on the reference's calibration part.
 
+``perturbed``: the reference's own bodies of one task under its gaits with a changed amplitude (default
+0.48 for 0.5) or period: EvoGym against itself, the ceiling of what another simulator can agree on
+(``python tools/fidelity_ceiling.py`` reads the files).
+
 ``free-turn``: bodies floating in empty space under a column wave, and the angle they have turned
 after 25, 50 and 100 steps -- what sim.py's travel limits were checked against (docs/simulator.md).
 
@@ -34,15 +38,16 @@ FREE_BODIES = [([[0, 1], [3, 3]], 1.1, 0.5), ([[0, 1], [3, 3]], 1.0, 0.2), ([[0,
                ([[0, 2], [3, 3]], 1.0, 0.2), ([[2, 2], [3, 3]], 1.1, 0.5), ([[3, 3], [3, 3]], 1.1, 0.5)]
 
 
-def gait_action(gait, rows, cols, t):
-    """The reference's gait formula (shared/calibration/README.md)."""
+def gait_action(gait, rows, cols, t, amplitude=0.5, period_scale=1.0):
+    """The reference's gait formula (shared/calibration/README.md); ``amplitude`` and ``period_scale``
+    perturb it (the reference's own: 0.5 and 1)."""
     if gait['period'] is None:
         return np.ones(len(rows))
     phase = {'col': 2 * np.pi * cols / 5, 'row': 2 * np.pi * rows / 5, 'zero': 0 * cols}[gait['phase_mode']]
-    return 1.1 + 0.5 * np.sin(2 * np.pi * t / gait['period'] + phase)
+    return 1.1 + amplitude * np.sin(2 * np.pi * t / (gait['period'] * period_scale) + phase)
 
 
-def episode(task, body, gait):
+def episode(task, body, gait, amplitude=0.5, period_scale=1.0):
     import gymnasium as gym
     import evogym.envs  # noqa: F401  (registers the tasks)
     env = gym.make(task, body=body)
@@ -55,7 +60,7 @@ def episode(task, body, gait):
     out = {'com': [com()], 'return': 0.0}
     steps, terminated = 0, False
     for t in range(STEPS):
-        _, reward, terminated, truncated, _ = env.step(gait_action(gait, rows, cols, t))
+        _, reward, terminated, truncated, _ = env.step(gait_action(gait, rows, cols, t, amplitude, period_scale))
         out['return'] += float(reward)
         steps += 1
         if steps % SAMPLE_EVERY == 0:
@@ -81,6 +86,26 @@ def episodes(args):
             'protocol': 'gym.make(task, body=body); reset(seed=0); up to 500 steps; com in voxels every 25 steps',
             'bodies': [b.tolist() for b in bodies[:n]], 'results': results}))
         print(f'{args.task}: body {n}/{len(bodies)}', flush=True)
+
+
+def perturbed(args):
+    """The reference's own bodies of a task under its gaits changed a little: how far EvoGym's outcomes
+    move under a perturbation that should not matter is the most any other simulator can agree with it."""
+    ref = json.loads(REFERENCE.read_text())
+    n_bodies = ref['tasks'][args.task]['n_bodies']
+    indices = args.indices or list(range(n_bodies))
+    if not all(0 <= i < n_bodies for i in indices):
+        sys.exit(f'{args.task} has the reference bodies 0-{n_bodies - 1} only')
+    results = []
+    for n, i in enumerate(indices, 1):
+        results.append([episode(args.task, np.array(ref['bodies'][i]), g, args.amplitude, args.period_scale)
+                        for g in ref['gaits']])
+        Path(args.out).write_text(json.dumps({
+            'task': args.task, 'gaits': [g['name'] for g in ref['gaits']], 'reference_indices': indices[:n],
+            'amplitude': args.amplitude, 'period_scale': args.period_scale,
+            'protocol': 'the reference\'s bodies and protocol; gait 1.1 + amplitude sin(2 pi t / (period x period_scale) + phase)',
+            'results': results}))
+        print(f'{args.task}: body {n}/{len(indices)}', flush=True)
 
 
 def free_turn(_args):
@@ -112,11 +137,17 @@ def main(argv=None):
     ep.add_argument('--bodies', type=int, default=40)
     ep.add_argument('--seed', type=int, required=True, help='sample_robot seed (the reference used 7)')
     ep.add_argument('--out', required=True)
+    pe = sub.add_parser('perturbed', help="the reference's bodies of one task under slightly changed gaits")
+    pe.add_argument('task')
+    pe.add_argument('--amplitude', type=float, default=0.48, help='gait amplitude (the reference: 0.5)')
+    pe.add_argument('--period-scale', type=float, default=1.0, help='gait periods times this (the reference: 1)')
+    pe.add_argument('--indices', type=int, nargs='*', help="the reference's body indices (default: all the task has)")
+    pe.add_argument('--out', required=True)
     sub.add_parser('free-turn', help='free-floating bodies: how far they turn')
     args = parser.parse_args(argv)
     if args.command == 'episodes' and args.seed == 7:
         parser.error('seed 7 draws the reference bodies themselves; pick another')
-    {'episodes': episodes, 'free-turn': free_turn}[args.command](args)
+    {'episodes': episodes, 'perturbed': perturbed, 'free-turn': free_turn}[args.command](args)
     return 0
 
 

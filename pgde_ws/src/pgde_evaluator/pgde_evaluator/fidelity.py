@@ -69,13 +69,14 @@ def split(n_bodies: int) -> dict:
 
 
 def gait_actions(body: np.ndarray, gait: dict, steps: int) -> np.ndarray:
-    """(steps, n_actuators) actions of a reference gait; actuators row-major over the 5x5 grid."""
+    """(steps, n_actuators) actions of a reference gait; actuators row-major over the 5x5 grid.  A gait
+    may carry its own ``amplitude`` (tools/fidelity_ceiling.py perturbs the reference's gaits)."""
     rows, cols = np.nonzero(np.isin(body, (3, 4)))
     if gait['period'] is None:                         # 'rest': every actuator at its initial length
         return np.ones((steps, len(rows)))
     phase = {'col': 2 * np.pi * cols / 5, 'row': 2 * np.pi * rows / 5, 'zero': 0 * cols}[gait['phase_mode']]
     t = np.arange(steps)[:, None]
-    return A_MID + A_AMP * np.sin(2 * np.pi * t / gait['period'] + phase[None, :])
+    return A_MID + gait.get('amplitude', A_AMP) * np.sin(2 * np.pi * t / gait['period'] + phase[None, :])
 
 
 @dataclass
@@ -134,22 +135,24 @@ def replay(task: str, body, gait: dict, physics: sim.Physics = sim.PHYSICS, poin
 
 
 def _replay_body(args) -> list:
-    task, body, physics = args
-    return [replay(task, body, g, physics)[0] for g in load_reference()['gaits']]
+    task, body, physics, gaits = args
+    return [replay(task, body, g, physics)[0] for g in gaits]
 
 
-def _replay_bodies(task: str, bodies, physics: sim.Physics, pool) -> list:
-    """[[Episode per reference gait] per body] for the grids ``bodies``, on ``pool`` if given."""
-    jobs = [(task, body, physics) for body in bodies]
+def _replay_bodies(task: str, bodies, physics: sim.Physics, pool, gaits=None) -> list:
+    """[[Episode per gait] per body] for the grids ``bodies`` under ``gaits`` (default: the reference's),
+    on ``pool`` if given."""
+    jobs = [(task, body, physics, gaits or load_reference()['gaits']) for body in bodies]
     return list((pool.map if pool is not None else map)(_replay_body, jobs))
 
 
-def replay_task(task: str, bodies=None, physics: sim.Physics = sim.PHYSICS, pool=None) -> dict:
-    """{body index: [Episode per reference gait]} for ``bodies`` (default: all the task has)."""
+def replay_task(task: str, bodies=None, physics: sim.Physics = sim.PHYSICS, pool=None, gaits=None) -> dict:
+    """{body index: [Episode per gait]} for ``bodies`` (default: all the task has) under ``gaits``
+    (default: the reference's)."""
     ref = load_reference()
     if bodies is None:
         bodies = range(ref['tasks'][task]['n_bodies'])
-    return dict(zip(bodies, _replay_bodies(task, [ref['bodies'][i] for i in bodies], physics, pool)))
+    return dict(zip(bodies, _replay_bodies(task, [ref['bodies'][i] for i in bodies], physics, pool, gaits)))
 
 
 def reference_episodes(task: str, bodies) -> dict:

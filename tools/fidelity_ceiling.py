@@ -1,0 +1,86 @@
+#!/usr/bin/env python3
+"""How well can any simulator agree with EvoGym?  EvoGym against itself under a perturbed gait.
+
+    python tools/fidelity_ceiling.py FILE [FILE ...] [--workers 2] [--json OUT]
+
+Each FILE is written by ``tools/evogym_measure.py perturbed TASK`` (EvoGym 2.0, in its own venv): the
+reference's own bodies of one task under its gaits with the amplitude 0.5 changed (0.48 by default) or the
+periods scaled.  Such a change should not matter to what a body is; how much it moves EvoGym's own
+outcomes is the most that another simulator can hope to agree with EvoGym on.  For each file and each
+part (calibration, validation: fidelity.split) this prints fidelity.score's figures for four pairs:
+
+* ``evogym~evogym``: EvoGym perturbed against the reference (EvoGym unperturbed): the ceiling;
+* ``ours~ours``: our simulator perturbed against ours unperturbed: how chaotic ours is;
+* ``ours~evogym``: the ordinary comparison (bench_fidelity's figures);
+* ``ours~evogym (perturbed)``: both perturbed, a second sample of the ordinary comparison.
+
+Run it in the project's environment (``source pgde_ws/install/setup.bash``).
+"""
+
+import argparse
+import json
+import multiprocessing
+import sys
+from pathlib import Path
+
+from pgde_evaluator import fidelity
+
+FIGURES = ('rho_dx', 'rho_best_gait', 'scale', 'end_agreement')
+
+
+def perturbed_gaits(data: dict) -> list:
+    """The reference's gaits as the file's EvoGym run changed them."""
+    gaits = fidelity.load_reference()['gaits']
+    if data.get('gaits') != [g['name'] for g in gaits]:
+        raise ValueError(f'{data["task"]}: the file\'s gaits {data.get("gaits")} are not the reference\'s')
+    return [g if g['period'] is None else dict(g, amplitude=data['amplitude'], period=g['period'] * data['period_scale'])
+            for g in gaits]
+
+
+def compare(path: Path, pool) -> dict:
+    """{part: {pair: figures}} for one file."""
+    data = json.loads(path.read_text())
+    if 'reference_indices' not in data:
+        raise ValueError(f'{path}: not a `evogym_measure.py perturbed` file (it names no reference bodies)')
+    task, indices = data['task'], data['reference_indices']
+    evo = fidelity.reference_episodes(task, indices)
+    evo_p = {i: [fidelity.Episode.from_reference(e) for e in gaits] for i, gaits in zip(indices, data['results'])}
+    ours = fidelity.replay_task(task, indices, pool=pool)
+    ours_p = fidelity.replay_task(task, indices, pool=pool, gaits=perturbed_gaits(data))
+    pairs = {'evogym~evogym': (evo_p, evo), 'ours~ours': (ours_p, ours), 'ours~evogym': (ours, evo),
+             'ours~evogym (perturbed)': (ours_p, evo_p)}
+    out = {}
+    for part, members in fidelity.split(fidelity.load_reference()['tasks'][task]['n_bodies']).items():
+        keys = sorted(set(members.tolist()) & set(indices))
+        if not keys:
+            continue
+        out[part] = {name: fidelity.score({k: a[k] for k in keys}, {k: b[k] for k in keys})
+                     for name, (a, b) in pairs.items()}
+    return {'task': task, 'amplitude': data['amplitude'], 'period_scale': data['period_scale'], 'parts': out}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('files', nargs='+', type=Path)
+    parser.add_argument('--workers', type=int, default=2)
+    parser.add_argument('--json', type=Path, help='also write every figure here')
+    args = parser.parse_args(argv)
+    results = []
+    with multiprocessing.get_context('spawn').Pool(args.workers) as pool:
+        for path in args.files:
+            result = compare(path, pool)
+            results.append(result)
+            print(f'\n{result["task"]}: gait amplitude {result["amplitude"]} (reference 0.5), '
+                  f'periods x {result["period_scale"]}')
+            print(f'{"part":12s} {"pair":25s}' + ''.join(f'{f:>15s}' for f in FIGURES) + f'{"ends a/b":>10s}')
+            for part, rows in result['parts'].items():
+                for name, row in rows.items():
+                    print(f'{part:12s} {name:25s}' + ''.join(f'{row[f]:15.3f}' for f in FIGURES)
+                          + f'{row["ends_ours"]:>5d}/{row["ends_evogym"]:<4d}', flush=True)
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=1))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
