@@ -1,6 +1,6 @@
 # bench-ppo-small: does the open-loop ordering of GA, CDMEO and PGDE survive real controllers?
 # The same methods on one task with the default PPO evaluation (50k env steps per body), cut to
-# about an hour on 2 cores.
+# a few hours on 2 cores.
 #   ros2 run pgde_evolver bench --preset ppo-small --out runs/bench-ppo-small --json
 # What is reduced, against bench-paper.yaml (the paper's protocol):
 #   - 1 task (Pusher-v0, easy; also in bench-standard and Table II), 3 methods, 3 seeds.
@@ -11,6 +11,9 @@
 # (random bodies, one torch thread as in a bench worker) took 21-24 s of wall time on the 2-core dev
 # machine while it was loaded (load 4-5); README's PPO row says 10-19 s on Walker-v0.  At 15-20 s:
 # 1.5-2 core-hours, ~45-60 minutes with 2 workers, plus ~50 generator calls (~3 s each).
+# Measured since (2026-12-20, simulator sha256:6e73c885cc77dcd5, this command, nothing else running): the
+# first generation of GA and CDMEO at seed 0 (the same 8 random bodies) took 5:46 and 5:58, 43-45 s of
+# CPU per evaluation, about 2.3x the estimate: the 9 runs are ~2.2 hours on 2 workers.
 seeds: [0, 1, 2]
 budget: {default: 40}
 evaluator: {mode: ppo, steps: 50000}
