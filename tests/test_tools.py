@@ -1,0 +1,62 @@
+"""The measurement scripts in tools/ that feed the docs, checked on data they can make without EvoGym."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+from pgde_evaluator import fidelity
+
+TOOLS = Path(__file__).resolve().parents[1] / 'tools'
+
+
+def load_tool(name):
+    spec = importlib.util.spec_from_file_location(name, TOOLS / f'{name}.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def perturbed_file(tmp_path, task, indices, amplitude, results=None):
+    """A file as `evogym_measure.py perturbed` writes it; by default EvoGym's own reference episodes."""
+    ref = fidelity.load_reference()
+    path = tmp_path / f'{task}.json'
+    path.write_text(json.dumps({
+        'task': task, 'gaits': fidelity.gait_names(), 'reference_indices': indices, 'amplitude': amplitude,
+        'period_scale': 1.0, 'results': results or [ref['tasks'][task]['results'][i] for i in indices]}))
+    return path
+
+
+def test_fidelity_ceiling_scores_each_pair_on_its_own_bodies(tmp_path):
+    # EvoGym "perturbed" by nothing (amplitude 0.5, the reference's own episodes) agrees with itself
+    # perfectly, and so does ours; ours against EvoGym is bench_fidelity's figure on the same bodies
+    ceiling = load_tool('fidelity_ceiling')
+    result = ceiling.compare(perturbed_file(tmp_path, 'Walker-v0', [3, 7, 11, 2], 0.5), pool=None)
+    assert set(result['parts']) == {'validation', 'calibration'}
+    rows = result['parts']['validation']
+    for pair in ('evogym~evogym', 'ours~ours'):
+        assert rows[pair]['rho_dx'] == pytest.approx(1.0) and rows[pair]['end_agreement'] == 1.0
+    ours, evo = fidelity.replay_pairs(['Walker-v0'], lambda n: [3, 7, 11])
+    assert rows['ours~evogym']['rho_dx'] == pytest.approx(fidelity.score(ours, evo)['rho_dx'])
+    for figure in ('rho_dx', 'scale', 'end_agreement'):
+        assert rows['ours~evogym (perturbed)'][figure] == rows['ours~evogym'][figure]
+    assert result['parts']['calibration']['evogym~evogym']['n_bodies'] == 1
+
+
+def test_fidelity_ceiling_perturbs_our_gaits_as_the_file_says_and_refuses_other_files(tmp_path):
+    ceiling = load_tool('fidelity_ceiling')
+    gaits = ceiling.perturbed_gaits({'task': 'Walker-v0', 'gaits': fidelity.gait_names(),
+                                     'amplitude': 0.48, 'period_scale': 1.04})
+    ref = fidelity.load_reference()['gaits']
+    for changed, original in zip(gaits, ref):
+        if original['period'] is None:
+            assert changed == original
+        else:
+            assert changed['amplitude'] == 0.48 and changed['period'] == pytest.approx(original['period'] * 1.04)
+    not_perturbed = tmp_path / 'episodes.json'
+    not_perturbed.write_text(json.dumps({'task': 'Walker-v0', 'gaits': fidelity.gait_names(), 'results': []}))
+    with pytest.raises(ValueError, match='perturbed'):
+        ceiling.compare(not_perturbed, pool=None)
+    with pytest.raises(ValueError, match='gaits'):
+        ceiling.perturbed_gaits({'task': 'Walker-v0', 'gaits': ['colwave12'], 'amplitude': 0.48, 'period_scale': 1.0})
