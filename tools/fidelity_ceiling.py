@@ -30,9 +30,8 @@ FIGURES = ('rho_dx', 'rho_best_gait', 'scale', 'end_agreement')
 
 def perturbed_gaits(data: dict) -> list:
     """The reference's gaits as the file's EvoGym run changed them."""
+    fidelity.require_reference_gaits(data.get('gaits'), data['task'])
     gaits = fidelity.load_reference()['gaits']
-    if data.get('gaits') != [g['name'] for g in gaits]:
-        raise ValueError(f'{data["task"]}: the file\'s gaits {data.get("gaits")} are not the reference\'s')
     return [g if g['period'] is None else dict(g, amplitude=data['amplitude'], period=g['period'] * data['period_scale'])
             for g in gaits]
 

@@ -61,6 +61,12 @@ def gait_names() -> list:
     return [g['name'] for g in load_reference()['gaits']]
 
 
+def require_reference_gaits(names, source) -> None:
+    """A file measured in EvoGym holds one episode per reference gait, in the reference's order."""
+    if names != gait_names():
+        raise ValueError(f'{source}: its gaits {names} are not the reference\'s {gait_names()}')
+
+
 def split(n_bodies: int) -> dict:
     """Body indices of the calibration and validation parts (validation: index % 4 == 3)."""
     mod, rem = VALIDATION_MOD
@@ -175,8 +181,7 @@ def replay_measured(path, physics: sim.Physics = sim.PHYSICS, pool=None) -> tupl
     """(task, ours, EvoGym's) episodes of a file written by tools/evogym_measure.py (new sampled bodies
     x the reference's gaits, measured in EvoGym with the reference's protocol), keyed by body index."""
     data = json.loads(Path(path).read_text())
-    if data.get('gaits') != gait_names():
-        raise ValueError(f'{path}: its gaits {data.get("gaits")} are not the reference\'s {gait_names()}')
+    require_reference_gaits(data.get('gaits'), path)
     task = data['task']
     ours = dict(enumerate(_replay_bodies(task, data['bodies'], physics, pool)))
     evo = {i: [Episode.from_reference(e) for e in gaits] for i, gaits in enumerate(data['results'])}
