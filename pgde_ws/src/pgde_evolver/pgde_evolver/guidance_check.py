@@ -1,9 +1,8 @@
 """Does the generator's guidance help?  Measured from finished runs' bags, nothing re-evaluated.
 
-    python -m pgde_evolver.guidance_check BAG_OR_DIR... [--weights prior.pt] [--json]
+    python -m pgde_evolver.guidance_check BAG_OR_DIR... [--weights prior.pt] [--generator KEY=VALUE ...] [--json]
 
-For every finished run with diffusion offspring (PGDE, CDMEO and the ablations) it reports, over
-its generations g >= 1 (means over the generations):
+For every finished run it reports, over its generations g >= 1 (means over the generations):
 
 * ``regressor_rho``: how well the preference regressor, trained as the run trained it on the
   batches of generations 0..g-1, ranks the offspring of generation g before they are evaluated:
@@ -13,13 +12,24 @@ its generations g >= 1 (means over the generations):
   wrong about what it guided towards scores below zero; the mutants are a test it did not choose.
 * ``diffusion_rank`` / ``mutation_rank``: the mean within-generation rank (0 worst .. 1 best,
   eq. 1's ranks) of the offspring each operator made: which operator's bodies are better.
+* ``nearest_rho`` / ``nearest_rho_mutation``: the same two rank correlations for a predictor that
+  learns nothing: an offspring's fitness is guessed as that of the evaluated bodies of generations
+  0..g-1 nearest to it (fewest voxels that differ; the mean over ties).  A regressor that ranks
+  below it has not learnt what those batches already tell.
 
 (The bench report's diagnostics table has the rest: mean confidence, new bests by operator.)
 
 The regressor is rebuilt with the generator's own code and the generator settings the bench
 recorded in the bag, from the run's seed and recorded batches (the generator is deterministic
 given its inputs); its training loss is checked against the one the run recorded, so a wrong
-``--weights`` is an error, not a silent other regressor.  Runs of other methods are skipped.
+``--weights`` is an error, not a silent other regressor.  A run without diffusion offspring (GA,
+random, CPPN-NEAT) trained no regressor: one is trained on its batches as the generator settings say
+(the defaults, or ``--generator``'s), a test on offspring that no regressor chose; its diffusion_rank
+is nan and its mutation_rank 0.5.
+
+``--generator KEY=VALUE ...`` (fields of ``GuidanceConfig``, over the recorded settings, as bench's) rebuilds the
+regressor otherwise, on the same batches: how another regressor would have ranked the same offspring
+(not what it would have guided towards).  Then the loss is not checked, since it is not the run's.
 """
 
 from __future__ import annotations
@@ -35,7 +45,7 @@ import numpy as np
 
 from .bag import read_run
 from .bench import generator_for
-from .bench_presets import GENERATOR_VERSION_KEY
+from .bench_presets import GENERATOR_VERSION_KEY, generator_settings
 
 
 def _spearman(a, b) -> float:
@@ -54,10 +64,20 @@ def _mean(values) -> float:
     return float(np.mean(values)) if values else math.nan
 
 
-def check_run(path, generators) -> dict | None:
+def nearest_fitness(bodies: np.ndarray, fitness: np.ndarray, queries) -> np.ndarray:
+    """For each query body, the mean fitness of the ``bodies`` (K, H, W) that differ from it in the
+    fewest voxels: the guess of a predictor that learns nothing."""
+    guesses = []
+    for q in queries:
+        differ = (bodies != q[None]).sum(axis=(1, 2))
+        guesses.append(fitness[differ == differ.min()].mean())
+    return np.array(guesses)
+
+
+def check_run(path, generators, overrides=()) -> dict | None:
     """The figures above for one bag (``generators``: generator settings -> OffspringGenerator, as
-    :func:`bench.generator_for` with the runs' prior), or None when its method makes no diffusion
-    offspring or the run has not used its budget yet."""
+    :func:`bench.generator_for` with the runs' prior; ``overrides``: 'KEY=VALUE' generator settings
+    over the recorded ones), or None when the run has not used its budget yet."""
     import torch
     from pgde_generator.diffusion import encode
     from pgde_generator.preference import soft_targets
@@ -65,11 +85,11 @@ def check_run(path, generators) -> dict | None:
     run = read_run(path)
     config = run.config()
     s = config.settings
-    if not s.diffusion or not run.summaries or run.summaries[-1].evaluations_used < config.budget:
+    if not run.summaries or run.summaries[-1].evaluations_used < config.budget:
         return None
-    settings = run.versions.get(GENERATOR_VERSION_KEY, '{}')
-    generator = generators(json.loads(settings))
-    history, rho_all, rho_mutation = [], [], []
+    settings = generator_settings({'generator': json.loads(run.versions.get(GENERATOR_VERSION_KEY, '{}'))}, overrides)
+    generator = generators(settings)
+    history, rho_all, rho_mutation, nearest_all, nearest_mutation = [], [], [], [], []
     ranks = {'diffusion': [], 'mutation': []}
     for summary in run.summaries:
         ok = [r for r in summary.offspring if r.ok]
@@ -78,7 +98,8 @@ def check_run(path, generators) -> dict | None:
             reg, loss = generator.regressor_for(run.run_id, config.seed, history, s.label_mode,
                                                 config.binary_top_fraction)
             recorded = run.reports.get(summary.index, {}).get('regressor_loss', math.nan)
-            if math.isfinite(recorded) and not math.isclose(loss, recorded, rel_tol=1e-5, abs_tol=1e-9):
+            if not overrides and math.isfinite(recorded) and not math.isclose(loss, recorded, rel_tol=1e-5,
+                                                                              abs_tol=1e-9):
                 raise ValueError(f'{path}: generation {summary.index}: the rebuilt regressor\'s loss {loss:.6g} is '
                                  f'not the recorded {recorded:.6g}: not the run\'s regressor (another --weights?)')
             with torch.no_grad():
@@ -86,15 +107,21 @@ def check_run(path, generators) -> dict | None:
             mutants = np.array([r.candidate.origin != 'diffusion' for r in ok])
             rho_all.append(_spearman(pred, fitness))
             rho_mutation.append(_spearman(pred[mutants], fitness[mutants]))
+            guess = nearest_fitness(np.concatenate([b for b, _ in history]), np.concatenate([f for _, f in history]),
+                                    [r.candidate.body for r in ok])
+            nearest_all.append(_spearman(guess, fitness))
+            nearest_mutation.append(_spearman(guess[mutants], fitness[mutants]))
             for is_mutant, rank in zip(mutants, soft_targets(fitness)):
                 ranks['mutation' if is_mutant else 'diffusion'].append(rank)
         if ok:
             history.append((np.stack([r.candidate.body for r in ok]).astype(np.uint8), fitness))
     return {
-        'method': config.method, 'task': config.task.split('/')[-1], 'seed': config.seed, 'generator': settings,
+        'method': config.method, 'task': config.task.split('/')[-1], 'seed': config.seed,
+        'generator': json.dumps(settings),
         'best': float(run.summaries[-1].best_fitness),
         'regressor_rho': _mean(rho_all), 'regressor_rho_mutation': _mean(rho_mutation),
         'diffusion_rank': _mean(ranks['diffusion']), 'mutation_rank': _mean(ranks['mutation']),
+        'nearest_rho': _mean(nearest_all), 'nearest_rho_mutation': _mean(nearest_mutation),
         'n_diffusion': len(ranks['diffusion']), 'n_mutation': len(ranks['mutation']),
     }
 
@@ -106,20 +133,27 @@ def _bags(paths) -> list:
     return [p for p in found if '.resume' not in p.name]
 
 
-COLUMNS = ('best', 'regressor_rho', 'regressor_rho_mutation', 'diffusion_rank', 'mutation_rank')
+COLUMNS = ('best', 'regressor_rho', 'regressor_rho_mutation', 'diffusion_rank', 'mutation_rank', 'nearest_rho',
+           'nearest_rho_mutation')
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     p.add_argument('paths', nargs='+', help='bags, or folders searched for *.mcap')
     p.add_argument('--weights', default=None, help='the prior the runs used (default: the shipped prior.pt)')
+    p.add_argument('--generator', nargs='+', default=[], metavar='KEY=VALUE',
+                   help='rebuild the regressor with these generator settings over the recorded ones')
     p.add_argument('--json', action='store_true', help='print every run\'s figures as one JSON list, last line')
     args = p.parse_args(argv)
     # The bench's own generators (one torch thread, as in a bench worker: the run's regressor bit for bit).
     generators = functools.partial(generator_for, args.weights)
-    rows = [r for r in (check_run(b, generators) for b in _bags(args.paths)) if r is not None]
+    try:
+        rows = [r for r in (check_run(b, generators, args.generator) for b in _bags(args.paths)) if r is not None]
+    except ValueError as e:
+        print(f'guidance_check: {e}', file=sys.stderr)
+        return 2
     if not rows:
-        print('guidance_check: no finished run with diffusion offspring in ' + ' '.join(args.paths), file=sys.stderr)
+        print('guidance_check: no finished run in ' + ' '.join(args.paths), file=sys.stderr)
         return 2
     print(f'{"task":<22}{"method":<18}{"seed":>5}' + ''.join(f'{c:>24}' for c in COLUMNS) + '  generator settings')
     groups = {}  # runs of one task and method with other generator settings are other groups

@@ -247,7 +247,9 @@ def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
     preset, out, weights = tiny
     run_main(capsys, '--preset', preset, '--out', out, '--weights', weights)  # finished already if run in order
     generators = functools.partial(bench.generator_for, str(weights))
-    assert guidance_check.check_run(out / 'Walker-v0' / 'ga' / 'seed0.mcap', generators) is None  # no diffusion
+    ga = guidance_check.check_run(out / 'Walker-v0' / 'ga' / 'seed0.mcap', generators)  # a regressor trained on it
+    assert ga['generator'] == '{}' and math.isnan(ga['diffusion_rank']) and ga['mutation_rank'] == 0.5
+    assert ga['n_diffusion'] == 0 and ga['n_mutation'] > 0
     bag = out / 'Walker-v0' / 'pgde' / 'seed0.mcap'
     row = guidance_check.check_run(bag, generators)
     run = read_run(bag)
@@ -261,9 +263,27 @@ def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
     other = OffspringGenerator(GuidanceConfig(regressor_steps=3), weights=str(weights))  # not the run's regressor
     with pytest.raises(ValueError, match='not the run.s regressor'):
         guidance_check.check_run(bag, lambda settings: other)
+    # Asked for another regressor, it rebuilds that one on the same batches, and does not check the loss.
+    asked = []
+    moved = guidance_check.check_run(bag, lambda settings: asked.append(settings) or other, ['regressor_steps=3'])
+    assert asked == [{'regressor_steps': 3}] and moved['generator'] == '{"regressor_steps": 3}'
+    assert moved['diffusion_rank'] == row['diffusion_rank']  # the offspring are the run's either way
     assert guidance_check.main([str(out), '--weights', str(weights), '--json']) == 0
     rows = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert {(r['method'], r['seed']) for r in rows} == {('pgde', 0), ('pgde', 1)}
+    assert {(r['method'], r['seed']) for r in rows} == {(m, s) for m in ('ga', 'cppn-neat', 'pgde') for s in (0, 1)}
+    assert guidance_check.main([str(out), '--weights', str(weights), '--generator', 'nope=1']) == 2
+    assert 'unknown generator setting(s) nope' in capsys.readouterr().err
+
+
+def test_guidance_checks_nearest_body_baseline():
+    from pgde_evolver.guidance_check import nearest_fitness
+    bodies = np.zeros((3, 2, 2), dtype=np.uint8)
+    bodies[1, 0, 0] = 1                               # one voxel from body 0
+    bodies[2] = 3                                     # four voxels from body 0
+    fitness = np.array([1.0, 2.0, 5.0])
+    queries = [bodies[2], np.array([[1, 0], [0, 3]]), np.array([[2, 0], [0, 0]])]
+    # the body itself; body 1 (one voxel off) beats body 0 (two); bodies 0 and 1 tie at one voxel off
+    assert nearest_fitness(bodies, fitness, queries).tolist() == [5.0, 2.0, 1.5]
 
 
 def test_run_specs_dedupe_sweeps_and_filters():
