@@ -16,6 +16,9 @@ For every finished run it reports, over its generations g >= 1 (means over the g
   learns nothing: an offspring's fitness is guessed as that of the evaluated bodies of generations
   0..g-1 nearest to it (fewest voxels that differ; the mean over ties).  A regressor that ranks
   below it has not learnt what those batches already tell.
+* ``diffusion_distance`` / ``mutation_distance``: how many voxels each operator's offspring differ in
+  from the nearest body evaluated before them: whether the guidance brings the diffusion offspring
+  near the bodies the run has found (a mutant is a few voxels from its parent).
 
 (The bench report's diagnostics table has the rest: mean confidence, new bests by operator.)
 
@@ -64,14 +67,15 @@ def _mean(values) -> float:
     return float(np.mean(values)) if values else math.nan
 
 
-def nearest_fitness(bodies: np.ndarray, fitness: np.ndarray, queries) -> np.ndarray:
+def nearest_evaluated(bodies: np.ndarray, fitness: np.ndarray, queries) -> tuple:
     """For each query body, the mean fitness of the ``bodies`` (K, H, W) that differ from it in the
-    fewest voxels: the guess of a predictor that learns nothing."""
-    guesses = []
+    fewest voxels (the guess of a predictor that learns nothing), and that number of voxels."""
+    guesses, apart = [], []
     for q in queries:
         differ = (bodies != q[None]).sum(axis=(1, 2))
         guesses.append(fitness[differ == differ.min()].mean())
-    return np.array(guesses)
+        apart.append(differ.min())
+    return np.array(guesses), np.array(apart)
 
 
 def check_run(path, generators, overrides=()) -> dict | None:
@@ -90,7 +94,7 @@ def check_run(path, generators, overrides=()) -> dict | None:
     settings = generator_settings({'generator': json.loads(run.versions.get(GENERATOR_VERSION_KEY, '{}'))}, overrides)
     generator = generators(settings)
     history, rho_all, rho_mutation, nearest_all, nearest_mutation = [], [], [], [], []
-    ranks = {'diffusion': [], 'mutation': []}
+    ranks, distances = {'diffusion': [], 'mutation': []}, {'diffusion': [], 'mutation': []}
     for summary in run.summaries:
         ok = [r for r in summary.offspring if r.ok]
         fitness = np.array([r.fitness for r in ok])
@@ -107,12 +111,13 @@ def check_run(path, generators, overrides=()) -> dict | None:
             mutants = np.array([r.candidate.origin != 'diffusion' for r in ok])
             rho_all.append(_spearman(pred, fitness))
             rho_mutation.append(_spearman(pred[mutants], fitness[mutants]))
-            guess = nearest_fitness(np.concatenate([b for b, _ in history]), np.concatenate([f for _, f in history]),
-                                    [r.candidate.body for r in ok])
+            guess, apart = nearest_evaluated(np.concatenate([b for b, _ in history]),
+                                             np.concatenate([f for _, f in history]), [r.candidate.body for r in ok])
             nearest_all.append(_spearman(guess, fitness))
             nearest_mutation.append(_spearman(guess[mutants], fitness[mutants]))
-            for is_mutant, rank in zip(mutants, soft_targets(fitness)):
+            for is_mutant, rank, voxels in zip(mutants, soft_targets(fitness), apart):
                 ranks['mutation' if is_mutant else 'diffusion'].append(rank)
+                distances['mutation' if is_mutant else 'diffusion'].append(voxels)
         if ok:
             history.append((np.stack([r.candidate.body for r in ok]).astype(np.uint8), fitness))
     return {
@@ -122,6 +127,7 @@ def check_run(path, generators, overrides=()) -> dict | None:
         'regressor_rho': _mean(rho_all), 'regressor_rho_mutation': _mean(rho_mutation),
         'diffusion_rank': _mean(ranks['diffusion']), 'mutation_rank': _mean(ranks['mutation']),
         'nearest_rho': _mean(nearest_all), 'nearest_rho_mutation': _mean(nearest_mutation),
+        'diffusion_distance': _mean(distances['diffusion']), 'mutation_distance': _mean(distances['mutation']),
         'n_diffusion': len(ranks['diffusion']), 'n_mutation': len(ranks['mutation']),
     }
 
@@ -134,7 +140,7 @@ def _bags(paths) -> list:
 
 
 COLUMNS = ('best', 'regressor_rho', 'regressor_rho_mutation', 'diffusion_rank', 'mutation_rank', 'nearest_rho',
-           'nearest_rho_mutation')
+           'nearest_rho_mutation', 'diffusion_distance', 'mutation_distance')
 
 
 def main(argv=None) -> int:

@@ -250,6 +250,7 @@ def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
     ga = guidance_check.check_run(out / 'Walker-v0' / 'ga' / 'seed0.mcap', generators)  # a regressor trained on it
     assert ga['generator'] == '{}' and math.isnan(ga['diffusion_rank']) and ga['mutation_rank'] == 0.5
     assert ga['n_diffusion'] == 0 and ga['n_mutation'] > 0
+    assert math.isnan(ga['diffusion_distance']) and ga['mutation_distance'] >= 1  # a child is a new body
     bag = out / 'Walker-v0' / 'pgde' / 'seed0.mcap'
     row = guidance_check.check_run(bag, generators)
     run = read_run(bag)
@@ -258,6 +259,7 @@ def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
     assert row['n_diffusion'] + row['n_mutation'] == len(later)
     assert math.isnan(row['regressor_rho']) and math.isnan(row['regressor_rho_mutation'])  # batches of 2
     assert 0 <= row['diffusion_rank'] <= 1
+    assert row['diffusion_distance'] >= 1 and row['mutation_distance'] >= 1
     assert row['best'] == pytest.approx(run.summaries[-1].best_fitness)
     from pgde_generator.generator import GuidanceConfig
     other = OffspringGenerator(GuidanceConfig(regressor_steps=3), weights=str(weights))  # not the run's regressor
@@ -276,14 +278,15 @@ def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
 
 
 def test_guidance_checks_nearest_body_baseline():
-    from pgde_evolver.guidance_check import nearest_fitness
+    from pgde_evolver.guidance_check import nearest_evaluated
     bodies = np.zeros((3, 2, 2), dtype=np.uint8)
     bodies[1, 0, 0] = 1                               # one voxel from body 0
     bodies[2] = 3                                     # four voxels from body 0
     fitness = np.array([1.0, 2.0, 5.0])
     queries = [bodies[2], np.array([[1, 0], [0, 3]]), np.array([[2, 0], [0, 0]])]
     # the body itself; body 1 (one voxel off) beats body 0 (two); bodies 0 and 1 tie at one voxel off
-    assert nearest_fitness(bodies, fitness, queries).tolist() == [5.0, 2.0, 1.5]
+    guesses, apart = nearest_evaluated(bodies, fitness, queries)
+    assert guesses.tolist() == [5.0, 2.0, 1.5] and apart.tolist() == [0, 1, 1]
 
 
 def test_run_specs_dedupe_sweeps_and_filters():
