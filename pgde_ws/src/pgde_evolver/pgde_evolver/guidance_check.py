@@ -1,6 +1,7 @@
 """Does the generator's guidance help?  Measured from finished runs' bags, nothing re-evaluated.
 
     python -m pgde_evolver.guidance_check BAG_OR_DIR... [--weights prior.pt] [--generator KEY=VALUE ...] [--json]
+                                          [--pull LAMBDA ...]
 
 For every finished run it reports, over its generations g >= 1 (means over the generations):
 
@@ -29,6 +30,12 @@ given its inputs); its training loss is checked against the one the run recorded
 random, CPPN-NEAT) trained no regressor: one is trained on its batches as the generator settings say
 (the defaults, or ``--generator``'s), a test on offspring that no regressor chose; its diffusion_rank
 is nan and its mutation_rank 0.5.
+
+``--pull LAMBDA ...``: where the guidance takes the samples.  For each run with diffusion offspring, at
+generations 3, 6, 9, ... it draws ``PULL_COUNT`` bodies with the run's regressor, guided at each lambda and
+unguided (the same seed), and prints their mean distance from the nearest evaluated body and the
+regressor's mean score s_phi(x_0, 0): how far the guidance moves the samples towards what the regressor
+prefers, and whether that brings them near the bodies the run has found.
 
 ``--generator KEY=VALUE ...`` (fields of ``GuidanceConfig``, over the recorded settings, as bench's) rebuilds the
 regressor otherwise, on the same batches: how another regressor would have ranked the same offspring
@@ -132,6 +139,42 @@ def check_run(path, generators, overrides=()) -> dict | None:
     }
 
 
+PULL_EVERY, PULL_COUNT = 3, 20
+
+
+def guidance_pull(path, generators, lams, overrides=()) -> list:
+    """``--pull``'s rows for one bag: per lambda in ``lams``, the mean over the generations drawn at of the
+    guided and the unguided samples' distance from the nearest evaluated body and their regressor score;
+    [] when the run makes no diffusion offspring or is not finished."""
+    run = read_run(path)
+    config = run.config()
+    if not config.settings.diffusion or not run.summaries or run.summaries[-1].evaluations_used < config.budget:
+        return []
+    settings = generator_settings({'generator': json.loads(run.versions.get(GENERATOR_VERSION_KEY, '{}'))}, overrides)
+    figures = {}                                  # (lam or None for unguided) -> [(distance, score)]
+    history = []
+    for summary in run.summaries:
+        if summary.index and summary.index % PULL_EVERY == 0:
+            bodies, fitness = np.concatenate([b for b, _ in history]), np.concatenate([f for _, f in history])
+            for lam in [None, *lams]:
+                generator = generators({**settings, 'lam': float(lam if lam is not None else settings.get('lam', 30.0))})
+                drawn = generator.generate(run.run_id, summary.index, history, [], PULL_COUNT,
+                                           config.seed * 1000 + summary.index, config.settings.label_mode,
+                                           config.binary_top_fraction, use_guidance=lam is not None,
+                                           regressor_seed=config.seed)
+                _, apart = nearest_evaluated(bodies, fitness, drawn.bodies)
+                figures.setdefault(lam, []).append((apart.mean(), np.mean(drawn.preference)))
+        ok = [r for r in summary.offspring if r.ok]
+        if ok:
+            history.append((np.stack([r.candidate.body for r in ok]).astype(np.uint8), np.array([r.fitness for r in ok])))
+    unguided = np.mean(figures.get(None, [(math.nan, math.nan)]), axis=0)
+    return [{'task': config.task.split('/')[-1], 'method': config.method, 'seed': config.seed, 'lam': float(lam),
+             'guided_distance': float(np.mean([d for d, _ in figures[lam]])),
+             'guided_score': float(np.mean([v for _, v in figures[lam]])),
+             'unguided_distance': float(unguided[0]), 'unguided_score': float(unguided[1])}
+            for lam in lams if lam in figures]
+
+
 def _bags(paths) -> list:
     found = []
     for p in map(Path, paths):
@@ -150,6 +193,8 @@ def main(argv=None) -> int:
     p.add_argument('--generator', nargs='+', default=[], metavar='KEY=VALUE',
                    help='rebuild the regressor with these generator settings over the recorded ones')
     p.add_argument('--json', action='store_true', help='print every run\'s figures as one JSON list, last line')
+    p.add_argument('--pull', nargs='+', type=float, default=[], metavar='LAMBDA',
+                   help='also draw guided (at each lambda) and unguided samples with each run\'s regressor')
     args = p.parse_args(argv)
     # The bench's own generators (one torch thread, as in a bench worker: the run's regressor bit for bit).
     generators = functools.partial(generator_for, args.weights)
@@ -170,6 +215,15 @@ def main(argv=None) -> int:
     for (task, method, settings), rs in sorted(groups.items()):
         print(f'{task:<22}{method:<18}{"mean":>5}' + ''.join(f'{_mean([r[c] for r in rs]):>24.3f}' for c in COLUMNS)
               + f'  {settings}')
+    if args.pull:
+        pulls = [row for b in _bags(args.paths) for row in guidance_pull(b, generators, args.pull, args.generator)]
+        names = ('guided_distance', 'guided_score', 'unguided_distance', 'unguided_score')
+        print(f'\n{"task":<22}{"method":<18}{"seed":>5}{"lambda":>9}' + ''.join(f'{c:>20}' for c in names))
+        for r in pulls:
+            print(f'{r["task"]:<22}{r["method"]:<18}{r["seed"]:>5}{r["lam"]:>9g}' + ''.join(f'{r[c]:>20.3f}' for c in names))
+        for task, method, lam in sorted({(r['task'], r['method'], r['lam']) for r in pulls}):
+            rs = [r for r in pulls if (r['task'], r['method'], r['lam']) == (task, method, lam)]
+            print(f'{task:<22}{method:<18}{"mean":>5}{lam:>9g}' + ''.join(f'{_mean([r[c] for r in rs]):>20.3f}' for c in names))
     if args.json:
         print(json.dumps(rows))
     return 0

@@ -277,6 +277,23 @@ def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
     assert 'unknown generator setting(s) nope' in capsys.readouterr().err
 
 
+def test_guidance_pull_draws_guided_and_unguided_samples(tiny, monkeypatch):
+    from pgde_evolver import guidance_check
+    preset, out, weights = tiny
+    generators = functools.partial(bench.generator_for, str(weights))
+    assert guidance_check.guidance_pull(out / 'Walker-v0' / 'ga' / 'seed0.mcap', generators, [30.0]) == []
+    bag = out / 'Walker-v0' / 'pgde' / 'seed0.mcap'
+    assert guidance_check.guidance_pull(bag, generators, [30.0]) == []  # 3 generations: none drawn at
+    monkeypatch.setattr(guidance_check, 'PULL_EVERY', 1)
+    monkeypatch.setattr(guidance_check, 'PULL_COUNT', 4)
+    zero, strong = guidance_check.guidance_pull(bag, generators, [0.0, 300.0])
+    assert (zero['lam'], strong['lam'], zero['seed']) == (0.0, 300.0, 0)
+    # guidance of scale 0 draws the unguided samples (same seed); the unguided ones do not depend on lambda
+    assert (zero['guided_distance'], zero['guided_score']) == (zero['unguided_distance'], zero['unguided_score'])
+    assert (strong['unguided_distance'], strong['unguided_score']) == (zero['unguided_distance'], zero['unguided_score'])
+    assert 0 <= strong['guided_score'] <= 1 and strong['guided_distance'] >= 1  # new bodies only
+
+
 def test_guidance_checks_nearest_body_baseline():
     from pgde_evolver.guidance_check import nearest_evaluated
     bodies = np.zeros((3, 2, 2), dtype=np.uint8)
