@@ -85,6 +85,28 @@ def nearest_evaluated(bodies: np.ndarray, fitness: np.ndarray, queries) -> tuple
     return np.array(guesses), np.array(apart)
 
 
+def _finished_run(path, overrides) -> tuple | None:
+    """(run, its config, the generator settings: the recorded ones with ``overrides`` over them) of a bag,
+    or None when the run has not used its budget yet."""
+    run = read_run(path)
+    config = run.config()
+    if not run.summaries or run.summaries[-1].evaluations_used < config.budget:
+        return None
+    return run, config, generator_settings({'generator': json.loads(run.versions.get(GENERATOR_VERSION_KEY, '{}'))},
+                                           overrides)
+
+
+def _generations(run):
+    """Per generation: (its summary, its evaluated offspring, their fitness, the batches evaluated before it)."""
+    history = []
+    for summary in run.summaries:
+        ok = [r for r in summary.offspring if r.ok]
+        fitness = np.array([r.fitness for r in ok])
+        yield summary, ok, fitness, list(history)
+        if ok:
+            history.append((np.stack([r.candidate.body for r in ok]).astype(np.uint8), fitness))
+
+
 def check_run(path, generators, overrides=()) -> dict | None:
     """The figures above for one bag (``generators``: generator settings -> OffspringGenerator, as
     :func:`bench.generator_for` with the runs' prior; ``overrides``: 'KEY=VALUE' generator settings
@@ -93,18 +115,15 @@ def check_run(path, generators, overrides=()) -> dict | None:
     from pgde_generator.diffusion import encode
     from pgde_generator.preference import soft_targets
 
-    run = read_run(path)
-    config = run.config()
-    s = config.settings
-    if not run.summaries or run.summaries[-1].evaluations_used < config.budget:
+    finished = _finished_run(path, overrides)
+    if finished is None:
         return None
-    settings = generator_settings({'generator': json.loads(run.versions.get(GENERATOR_VERSION_KEY, '{}'))}, overrides)
+    run, config, settings = finished
+    s = config.settings
     generator = generators(settings)
-    history, rho_all, rho_mutation, nearest_all, nearest_mutation = [], [], [], [], []
+    rho_all, rho_mutation, nearest_all, nearest_mutation = [], [], [], []
     ranks, distances = {'diffusion': [], 'mutation': []}, {'diffusion': [], 'mutation': []}
-    for summary in run.summaries:
-        ok = [r for r in summary.offspring if r.ok]
-        fitness = np.array([r.fitness for r in ok])
+    for summary, ok, fitness, history in _generations(run):
         if summary.index >= 1 and len(ok) >= 2:
             reg, loss = generator.regressor_for(run.run_id, config.seed, history, s.label_mode,
                                                 config.binary_top_fraction)
@@ -125,8 +144,6 @@ def check_run(path, generators, overrides=()) -> dict | None:
             for is_mutant, rank, voxels in zip(mutants, soft_targets(fitness), apart):
                 ranks['mutation' if is_mutant else 'diffusion'].append(rank)
                 distances['mutation' if is_mutant else 'diffusion'].append(voxels)
-        if ok:
-            history.append((np.stack([r.candidate.body for r in ok]).astype(np.uint8), fitness))
     return {
         'method': config.method, 'task': config.task.split('/')[-1], 'seed': config.seed,
         'generator': json.dumps(settings),
@@ -146,27 +163,22 @@ def guidance_pull(path, generators, lams, overrides=()) -> list:
     """``--pull``'s rows for one bag: per lambda in ``lams``, the mean over the generations drawn at of the
     guided and the unguided samples' distance from the nearest evaluated body and their regressor score;
     [] when the run makes no diffusion offspring or is not finished."""
-    run = read_run(path)
-    config = run.config()
-    if not config.settings.diffusion or not run.summaries or run.summaries[-1].evaluations_used < config.budget:
+    finished = _finished_run(path, overrides)
+    if finished is None or not finished[1].settings.diffusion:
         return []
-    settings = generator_settings({'generator': json.loads(run.versions.get(GENERATOR_VERSION_KEY, '{}'))}, overrides)
+    run, config, settings = finished
     figures = {}                                  # (lam or None for unguided) -> [(distance, score)]
-    history = []
-    for summary in run.summaries:
+    for summary, _, _, history in _generations(run):
         if summary.index and summary.index % PULL_EVERY == 0:
             bodies, fitness = np.concatenate([b for b, _ in history]), np.concatenate([f for _, f in history])
             for lam in [None, *lams]:
-                generator = generators({**settings, 'lam': float(lam if lam is not None else settings.get('lam', 30.0))})
+                generator = generators(settings if lam is None else {**settings, 'lam': float(lam)})
                 drawn = generator.generate(run.run_id, summary.index, history, [], PULL_COUNT,
                                            config.seed * 1000 + summary.index, config.settings.label_mode,
                                            config.binary_top_fraction, use_guidance=lam is not None,
                                            regressor_seed=config.seed)
                 _, apart = nearest_evaluated(bodies, fitness, drawn.bodies)
                 figures.setdefault(lam, []).append((apart.mean(), np.mean(drawn.preference)))
-        ok = [r for r in summary.offspring if r.ok]
-        if ok:
-            history.append((np.stack([r.candidate.body for r in ok]).astype(np.uint8), np.array([r.fitness for r in ok])))
     unguided = np.mean(figures.get(None, [(math.nan, math.nan)]), axis=0)
     return [{'task': config.task.split('/')[-1], 'method': config.method, 'seed': config.seed, 'lam': float(lam),
              'guided_distance': float(np.mean([d for d, _ in figures[lam]])),
