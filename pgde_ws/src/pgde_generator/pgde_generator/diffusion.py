@@ -76,14 +76,27 @@ Guide = Callable[[torch.Tensor, int], Optional[torch.Tensor]]
 
 
 def sample(eps_model, schedule: CosineSchedule, n: int, shape: tuple, generator: torch.Generator,
-           guide: Optional[Guide] = None) -> torch.Tensor:
+           guide: Optional[Guide] = None, start: Optional[tuple] = None) -> torch.Tensor:
     """Ancestral DDPM sampling x_T -> x_0; returns continuous x_0 of shape (n, 1, H, W).
 
     Step t: mu = (x_t - beta_t / sqrt(1 - abar_t) * eps_theta(x_t, t)) / sqrt(alpha_t),
     plus the guide's shift, then x_{t-1} = mu + sigma_t z (z = 0 at t = 1).
+
+    ``start=(x0, t0)`` begins at step t0 instead of T, from x_t0 = q_sample(x0, t0, eps) (eq. 3): the
+    bodies x0 (n, 1, H, W) noised part of the way and denoised back, as in SDEdit (Meng et al. 2022),
+    so that the samples stay near x0 the less the smaller t0 is.
     """
-    x = torch.randn((n, 1) + tuple(shape), generator=generator)
-    for t in range(schedule.T, 0, -1):
+    if start is None:
+        t_first = schedule.T
+        x = torch.randn((n, 1) + tuple(shape), generator=generator)
+    else:
+        x0, t_first = start
+        if not 1 <= t_first <= schedule.T or tuple(x0.shape) != (n, 1) + tuple(shape):
+            raise ValueError(f'start needs x0 of shape {(n, 1) + tuple(shape)} and 1 <= t0 <= {schedule.T}, '
+                             f'got {tuple(x0.shape)} and {t_first}')
+        x = schedule.q_sample(x0, torch.full((n,), t_first, dtype=torch.long),
+                              torch.randn(x0.shape, generator=generator))
+    for t in range(t_first, 0, -1):
         steps = torch.full((n,), t, dtype=torch.long)
         with torch.no_grad():
             eps = eps_model(x, steps)

@@ -43,6 +43,11 @@ OVERSAMPLE = 1.25
 OVERSAMPLE_EXTRA = 4
 # CDMEO baseline: fraction of the batch labelled 1 (a median split: balanced classes).
 DEFAULT_BINARY_TOP_FRACTION = 0.5
+# Where reverse diffusion starts: 'noise' is the paper's x_T ~ N(0, I); 'elite' (a deviation, off by
+# default) noises one of the ELITE_POOL best bodies evaluated so far to step start_t and denoises it.
+START_MODES = ('noise', 'elite')
+# The paper's population size: with (mu + lambda) selection the population is the best bodies so far.
+ELITE_POOL = 10
 
 
 class GeneratorError(ValueError):
@@ -64,6 +69,10 @@ class GuidanceConfig:
     each new batch, each with its own within-batch rank targets (eq. 1).  1 is the paper's
     reading (the latest batch; earlier ones live on only in the parameters); more keeps older
     batches in the loss, so that the regressor does not forget them.
+    start_from, start_t: 'noise' samples from x_T as the paper does (start_t unused); 'elite' starts
+    each sample at step start_t from a body drawn uniformly among the ELITE_POOL best evaluated so
+    far, noised by eq. 3, so that guidance refines bodies near what the run has found instead of
+    extrapolating the regressor to bodies unlike any it was trained on (docs/bench.md).
     """
 
     lam: float = 30.0
@@ -78,6 +87,8 @@ class GuidanceConfig:
     eval_draws: int = 8
     max_rounds: int = 8
     regressor_batches: int = 1
+    start_from: str = 'noise'
+    start_t: int = 30
 
     def __post_init__(self):
         if not (math.isfinite(self.lam) and self.lam >= 0):
@@ -92,6 +103,10 @@ class GuidanceConfig:
             raise ValueError('regressor_steps >= 0, regressor_min_batch >= 1 and max_rounds >= 1 are required')
         if self.regressor_batches < 1:
             raise ValueError(f'regressor_batches must be >= 1, got {self.regressor_batches}')
+        if self.start_from not in START_MODES:
+            raise ValueError(f"start_from must be one of {', '.join(START_MODES)}, got {self.start_from!r}")
+        if self.start_t < 1:
+            raise ValueError(f'start_t must be >= 1, got {self.start_t}')
 
 
 @dataclass
@@ -124,12 +139,28 @@ def _batch_key(bodies: Sequence[np.ndarray], fitness: np.ndarray, label_mode: st
     return h.hexdigest()
 
 
+def _elites(batches) -> List[np.ndarray]:
+    """The ELITE_POOL best distinct bodies of the evaluated batches (the earlier of equal fitness first)."""
+    evaluated = [(body, f) for bodies, fitness in batches for body, f in zip(bodies, fitness)]
+    best, keys = [], set()
+    for body, _ in sorted(evaluated, key=lambda pair: -pair[1]):   # sorted() is stable: ties keep their order
+        key = body_hash(body)
+        if key not in keys:
+            keys.add(key)
+            best.append(body)
+        if len(best) == ELITE_POOL:
+            break
+    return best
+
+
 class OffspringGenerator:
     """Serves generate() requests; keeps the regressor state of the ``max_runs`` latest runs."""
 
     def __init__(self, config: Optional[GuidanceConfig] = None, weights=None, max_runs: int = 4):
         self.config = config or GuidanceConfig()
         self.prior = load_prior(weights)
+        if self.config.start_from == 'elite' and self.config.start_t > self.prior.schedule.T:
+            raise ValueError(f'start_t must be <= the prior\'s T = {self.prior.schedule.T}, got {self.config.start_t}')
         self.max_runs = int(max_runs)
         self._runs: 'OrderedDict[str, _RunCache]' = OrderedDict()
 
@@ -239,13 +270,16 @@ class OffspringGenerator:
         rng = np.random.default_rng(sample_seed)
         guide = ConfidenceGuide(reg, self.prior.schedule.betas, cfg.lam, cfg.rho, cfg.t_thresh, cfg.eps,
                                 use_confidence=use_confidence, apply=use_guidance)
+        elites = _elites(batches) if cfg.start_from == 'elite' else None
         bodies, n_drawn, n_valid_raw = [], 0, 0
         for _ in range(cfg.max_rounds):
             missing = count - len(bodies)
             if missing == 0:
                 break
             n = math.ceil(missing * OVERSAMPLE) + OVERSAMPLE_EXTRA
-            grids = decode(sample(self.prior.eps_model, self.prior.schedule, n, self.shape, gen, guide))
+            start = None if elites is None else (encode([elites[i] for i in rng.integers(len(elites), size=n)]),
+                                                 cfg.start_t)
+            grids = decode(sample(self.prior.eps_model, self.prior.schedule, n, self.shape, gen, guide, start))
             for grid in grids:
                 n_drawn += 1
                 if is_valid(grid):

@@ -34,6 +34,9 @@ PARAMETERS = {
     'eps': (_CFG['eps'], 's_phi is clipped to [eps, 1 - eps] before the entropy of conf (eq. 6)'),
     'regressor_batches': (_CFG['regressor_batches'], 'the regressor trains on this many latest evaluated batches, '
                           'each with its own rank targets (1: the latest only, the paper\'s reading)'),
+    'start_from': (_CFG['start_from'], 'where reverse diffusion starts: "noise" (x_T, the paper) or "elite" (one of '
+                   'the 10 best bodies evaluated so far, noised to step start_t; a deviation)'),
+    'start_t': (_CFG['start_t'], 'the step an elite body is noised to when start_from is "elite"'),
 }
 
 
@@ -82,7 +85,8 @@ class GeneratorNode(Node):
                   for name, (default, text) in PARAMETERS.items()}
         config = GuidanceConfig(lam=float(values['lambda']), rho=float(values['rho']),
                                 t_thresh=int(values['t_thresh']), eps=float(values['eps']),
-                                regressor_batches=int(values['regressor_batches']))
+                                regressor_batches=int(values['regressor_batches']),
+                                start_from=str(values['start_from']), start_t=int(values['start_t']))
         self.generator = OffspringGenerator(config, weights=values['weights'] or None)
         self.srv = self.create_service(GenerateOffspring, 'generate_offspring', self._on_request)
         self.get_logger().info(f'serving {self.srv.srv_name} with prior {self.generator.prior.path}; {config}')

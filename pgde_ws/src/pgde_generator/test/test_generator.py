@@ -99,6 +99,33 @@ def test_regressor_batches_keeps_older_batches_in_the_loss(tiny_weights):
         GuidanceConfig(regressor_batches=0)
 
 
+def test_elite_start_draws_near_the_best_bodies_evaluated(tiny_weights):
+    from dataclasses import replace
+    from pgde_generator.generator import ELITE_POOL, _elites
+    hist = [batch(0), batch(1)]
+    elites = _elites(hist)
+    fitness = sorted((f for _, fit in hist for f in fit), reverse=True)
+    assert len(elites) == ELITE_POOL and [float((b == 1).sum()) for b in elites] == fitness[:ELITE_POOL]
+
+    def apart(res):  # voxels from the nearest elite, per body
+        return [min(int((b != e).sum()) for e in elites) for b in res.bodies]
+
+    near = OffspringGenerator(replace(FAST, start_from='elite', start_t=2), weights=tiny_weights)
+    noise = OffspringGenerator(FAST, weights=tiny_weights)
+    res_near, res_noise = (g.generate(**request(history=hist, count=6)) for g in (near, noise))
+    old = {body_hash(b) for bodies, _ in hist for b in bodies}
+    assert all(is_valid(b) for b in res_near.bodies) and not old & {body_hash(b) for b in res_near.bodies}
+    # Noised two steps of 20 and denoised, a body keeps most of its elite; from x_T nothing of it.
+    assert np.mean(apart(res_near)) + 5 < np.mean(apart(res_noise))
+    assert as_tuple(res_near) == as_tuple(near.generate(**request(history=hist, count=6)))  # deterministic
+    with pytest.raises(ValueError, match='start_from'):
+        GuidanceConfig(start_from='population')
+    with pytest.raises(ValueError, match='start_t'):
+        GuidanceConfig(start_t=0)
+    with pytest.raises(ValueError, match="prior's T = 20"):
+        OffspringGenerator(replace(FAST, start_from='elite', start_t=21), weights=tiny_weights)
+
+
 def test_lru_cache_is_capped(tiny_weights):
     gen = OffspringGenerator(FAST, weights=tiny_weights, max_runs=2)
     for run in ('r1', 'r2', 'r3'):

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from pgde_core import VOXEL_TYPES
-from pgde_generator.diffusion import CosineSchedule, decode, encode
+from pgde_generator.diffusion import CosineSchedule, decode, encode, sample
 from pgde_generator.prior import (RECIPE_NAME, WEIGHTS_NAME, PriorArch, build_prior, load_prior, save_prior,
                                   shipped_weights_dir)
 
@@ -24,6 +24,17 @@ def test_cosine_schedule():
     s = CosineSchedule(100)
     assert s.abar[0] == 1 and s.betas[0] == 0 and s.abar[-1] < 1e-3
     assert torch.all(s.abar[1:] < s.abar[:-1]) and s.sigma2[1] == 0
+
+
+def test_sample_from_a_start_begins_at_its_step(tiny_prior):
+    x0 = encode([np.full((5, 5), 3, dtype=np.uint8)] * 4)
+    draw = lambda start: sample(tiny_prior.eps_model, tiny_prior.schedule, 4, (5, 5),  # noqa: E731
+                                torch.Generator().manual_seed(1), start=start)
+    kept = lambda t0: (decode(draw((x0, t0))) == 3).mean()  # noqa: E731
+    assert kept(1) > 0.9 and kept(tiny_prior.schedule.T) < 0.5  # beta_1's noise keeps nearly every voxel; T's not
+    for bad in ((x0[:2], 3), (x0, 0), (x0, tiny_prior.schedule.T + 1)):
+        with pytest.raises(ValueError, match='start needs'):
+            draw(bad)
 
 
 def test_save_load_round_trip(tiny_prior, tmp_path):
