@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """How repeatable is an open-loop evaluation, and does a cheaper one rank bodies as the default does?
 
-The benchmark's cost is almost all open-loop evaluations (a gait fitted by CEM in 12,000 env steps).
+The benchmark's cost is almost all open-loop evaluations (a gait fitted in 12,000 env steps).
 Per task, for each budget, every body is fitted at evaluator seeds 0 and 1, and this prints Spearman's
 rho over the bodies between
   - the two seeds at that budget (``repeat_<steps>``): how much of a fitness is the body's, not the

@@ -71,15 +71,18 @@ def seed32(seed: int, offset: int = 0) -> int:
     return (int(seed) + offset) % 2**32
 
 
-def rollout(env, controller, seed: int, should_cancel: Optional[CancelFn] = None) -> float:
-    """Return of one episode of ``controller`` on ``env`` reset with ``seed``."""
+def rollout(env, controller, seed: int, should_cancel: Optional[CancelFn] = None,
+            max_steps: Optional[int] = None) -> float:
+    """Return of one episode of ``controller`` on ``env`` reset with ``seed``; with ``max_steps``, of its
+    first ``max_steps`` steps at most."""
     obs, _ = env.reset(seed=seed)
     controller.reset()
-    total, done = 0.0, False
-    while not done:
+    total, done, steps = 0.0, False, 0
+    while not done and (max_steps is None or steps < max_steps):
         if should_cancel is not None and should_cancel():
             raise Cancelled('evaluation cancelled')
         obs, reward, terminated, truncated, _ = env.step(controller(obs))
         total += float(reward)
         done = terminated or truncated
+        steps += 1
     return total

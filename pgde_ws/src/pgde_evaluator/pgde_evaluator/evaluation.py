@@ -41,7 +41,8 @@ DEFAULT_TASK = 'pgde/Walker-v0'
 DEFAULT_STEPS = {'ppo': 50_000, 'open_loop': 12_000}
 # Largest budget accepted (100x EvoGym's 1e6): guards against a typo or a hostile goal.
 MAX_STEPS = 100_000_000
-# Steps of the warm-up evaluation: one PPO rollout and update (16 envs x 32), one open-loop episode.
+# Steps of the warm-up evaluation: one PPO rollout and update (16 envs x 32); open-loop: 5 screened
+# gaits and one whole episode.
 WARM_UP_STEPS = 512
 
 ProgressFn = Callable[[int, int, float], None]

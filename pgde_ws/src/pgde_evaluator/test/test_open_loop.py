@@ -32,16 +32,22 @@ def test_deterministic_in_seed_and_reports_its_costs():
     b = evaluate_body(SPEED_BOT, WALKER, 'open_loop', 2_000, seed=3)
     assert isinstance(a, EvaluationOutcome)
     assert a.fitness == b.fitness and a.env_steps == b.env_steps
-    # whole fitting episodes (<= 500 steps; they end early when the robot falls out of the world)
-    # until the budget is spent, then one evaluation episode of <= 500 steps
-    assert 2_000 <= a.env_steps < 2_000 + 500 + 500
+    # fitting rollouts (<= 500 steps; they end early when the robot falls out of the world) until the
+    # budget is spent, at least one whole episode among them, then one evaluation episode of <= 500 steps
+    assert 2_000 <= a.env_steps <= 2_000 + 500 + 500
     assert math.isclose(a.sim_time_s + a.learn_time_s, a.wall_time_s, rel_tol=1e-6)
+
+
+def test_a_budget_under_one_episode_still_fits_on_a_whole_episode():
+    out = evaluate_body(SPEED_BOT, WALKER, 'open_loop', 100, seed=0)
+    # one gait screened on a quarter episode (125 steps), the same gait whole (500), the evaluation (500)
+    assert out.env_steps == 125 + 500 + 500
 
 
 def test_progress_reaches_the_budget_and_cancel_stops_within_one_step():
     seen = []
     evaluate_body(SPEED_BOT, WALKER, 'open_loop', 1_500, seed=0, progress=lambda *a: seen.append(a))
-    done = [s for s, _, _ in seen]  # one report per fitting episode (<= 500 steps each)
+    done = [s for s, _, _ in seen]  # one report per fitting rollout (<= 500 steps each)
     assert done == sorted(set(done)) and done[-1] == 1_500 and all(t == 1_500 for _, t, _ in seen)
     assert all(0 < b - a <= 500 for a, b in zip([0] + done, done))
     calls = []
