@@ -24,10 +24,10 @@
 # more (bench_sim: 3,626 against 4,276 env steps/s): count on 7.5-8.5 hours with 2 workers;
 # resumable, so it can be finished over several sittings.  On a host 0.6x as fast: ~7 s per evaluation
 # per core of a random body, ~14-15 hours.
-# NOT YET FIT TO TELL METHODS APART (docs/bench.md, "How repeatable one open-loop evaluation is"): an
-# open-loop fitness depends on the evaluator's seed about as much as on the body, and on UpStepper-v0 and
-# PlatformJumper-v0 open-loop gaits stop at the first obstacle (a GA's population all at ~1.5); the other
-# medium and hard tasks of Table I are no better.
+# NOT YET FIT TO TELL METHODS APART (docs/bench.md, "How repeatable one open-loop evaluation is"): on
+# UpStepper-v0 and PlatformJumper-v0 open-loop gaits stop at the first obstacle (a GA's population all at
+# ~1.5); the other medium and hard tasks of Table I are no better.  The evaluator's seed matters less since
+# its fitter screens gaits on short rollouts (2026-12-21), but a good body's evaluation is still noisy.
 seeds: [0, 1, 2, 3, 4]
 budget:
   Pusher-v0: 100                 # easy
