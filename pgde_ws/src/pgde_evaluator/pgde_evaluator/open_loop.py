@@ -69,7 +69,7 @@ class PeriodicGait:
 def fit_and_evaluate(body, task, steps, seed, clock, progress=None, should_cancel=None):
     """Fit a gait with screened CEM in ``steps`` env steps, then score it.  Generations go on until the
     budget is spent; the last is cut short there, but every generation runs at least one whole episode
-    (so the budget may be overrun by one episode).
+    (so the fit may overrun the budget by up to a quarter episode's screening and one whole episode).
 
     Returns (fitness, controller).  Raises Cancelled when ``should_cancel`` says so.
     """
