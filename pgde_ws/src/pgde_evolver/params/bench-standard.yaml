@@ -47,8 +47,9 @@ ablation:                        # Table II (pgde itself comes from the comparis
 # The generator's settings for every diffusion run (PGDE, CDMEO and the ablations alike): chosen on
 # the tuning seeds 100-104 (docs/bench.md, "Making PGDE work"): PGDE 5.96(0.87) there against
 # 4.76(0.78) at the code's defaults (lambda 30, the latest batch only).
-# That was the simulator of commit f7dcec0; on the present one (seeds 100-104, docs/results/tuning-present/)
-# PGDE 5.54(0.55) against GA 5.60(0.89): the lead is gone, and the settings are to be chosen again.
+# That was the simulator of commit f7dcec0; on the present one and the present open-loop fitter (seeds 100-104,
+# docs/results/tuning-screened/) PGDE 5.94(0.76) against GA 6.33(0.97): the lead is gone, and the settings are
+# to be chosen again.
 generator:
   lam: 150.0                     # base guidance scale (eq. 8); PGDE's confidence sits at rho's floor
   regressor_batches: 3           # the regressor trains on the latest 3 batches, each ranked within itself (eq. 1)
