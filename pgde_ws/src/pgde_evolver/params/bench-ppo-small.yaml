@@ -24,11 +24,9 @@ workers: 2
 comparison:
   tasks: [Pusher-v0]
   methods: [ga, cdmeo, pgde]
-# The generator's settings for every diffusion run (PGDE, CDMEO and the ablations alike): chosen on
-# the tuning seeds 100-104 (docs/bench.md, "Making PGDE work"): PGDE 5.96(0.87) there against
-# 4.76(0.78) at the code's defaults (lambda 30, the latest batch only).
-# That was the simulator of commit f7dcec0; on the present one (seeds 100-104, docs/results/tuning-present/)
-# PGDE 5.54(0.55) against GA 5.60(0.89): the lead is gone, and the settings are to be chosen again.
+# The generator's settings: bench-standard.yaml's, where the comment says how they were chosen.
 generator:
   lam: 150.0                     # base guidance scale (eq. 8); PGDE's confidence sits at rho's floor
   regressor_batches: 3           # the regressor trains on the latest 3 batches, each ranked within itself (eq. 1)
+  start_from: elite              # reverse diffusion starts from one of the 10 best bodies so far noised to step
+  start_t: 5                     # 5 of 50 (~3 voxels away), where the regressor ranks; not from x_T (~14 away)

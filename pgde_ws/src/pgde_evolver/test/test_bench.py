@@ -347,7 +347,8 @@ def test_presets_give_valid_configs(name, runs, tmp_path):
         assert {s.label for s in specs} == {'random', 'ga', 'cppn-neat', 'cdmeo', 'pgde', 'pgde-no-conf',
                                             'pgde-fixed-ratio', 'pgde-binary'}
     if name in ('standard', 'ppo-small'):  # the generator settings chosen on the tuning seeds (docs/bench.md)
-        assert bench_presets.generator_settings(preset) == {'lam': 150.0, 'regressor_batches': 3}
+        assert bench_presets.generator_settings(preset) == {'lam': 150.0, 'regressor_batches': 3, 'start_from': 'elite',
+                                                             'start_t': 5}
     if name == 'ppo-small':
         assert preset['evaluator']['mode'] == 'ppo' and {s.label for s in specs} == {'ga', 'cdmeo', 'pgde'}
 
