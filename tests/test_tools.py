@@ -60,3 +60,35 @@ def test_fidelity_ceiling_perturbs_our_gaits_as_the_file_says_and_refuses_other_
         ceiling.compare(not_perturbed, pool=None)
     with pytest.raises(ValueError, match='gaits'):
         ceiling.perturbed_gaits({'task': 'Walker-v0', 'gaits': ['colwave12'], 'amplitude': 0.48, 'period_scale': 1.0})
+
+
+def gait_search_file(evogym_measure, task, bodies, gaits):
+    """A file as `evogym_measure.py gait-search` writes it, with made-up EvoGym results."""
+    return {'task': task, 'gaits': gaits.tolist(), 'bodies': [b.tolist() for b in bodies],
+            'first_actions': [[evogym_measure.periodic_gait_action(bodies[0], z, t).tolist() for t in range(3)]
+                              for z in gaits],
+            'results': [[{'return': 1.0 + g, 'x_max': 10.0 + g, 'steps': 600} for g in range(len(gaits))]
+                        for _ in bodies]}
+
+
+def test_open_loop_ceiling_replays_the_evogym_sides_gaits_and_refuses_other_ones():
+    # the EvoGym side (its own interpreter, so its own copy of the formula) must draw exactly our
+    # PeriodicGait, or the comparison of the two simulators' ceilings compares two controllers
+    import numpy as np
+    from pgde_evaluator.open_loop import PeriodicGait
+    evogym_measure, ceiling = load_tool('evogym_measure'), load_tool('open_loop_ceiling')
+    speed_bot = np.array(evogym_measure.SPEED_BOT)
+    gaits = np.random.default_rng(0).random((2, 4))
+    for z in gaits:
+        ours = PeriodicGait(speed_bot, z)
+        for t in range(40):
+            assert np.allclose(ours(None), evogym_measure.periodic_gait_action(speed_bot, z, t), atol=1e-6)
+    rows = ceiling.compare(gait_search_file(evogym_measure, 'Walker-v0', [speed_bot], gaits), extra_gaits=1)
+    assert rows[0]['body'] == 'speed_bot' and rows[0]['ours_extra_x_max_any'] > 0
+    assert rows[0]['evogym'] == {'best_return': 2.0, 'x_max_of_best': 11.0, 'x_max_any': 11.0}
+    ours = rows[0]['ours']
+    assert np.isfinite(ours['best_return']) and ours['x_max_any'] >= ours['x_max_of_best'] > 0
+    other = gait_search_file(evogym_measure, 'Walker-v0', [speed_bot], gaits)
+    other['first_actions'][1][0][0] += 0.1
+    with pytest.raises(ValueError, match='PeriodicGait'):
+        ceiling.compare(other)

@@ -18,6 +18,12 @@ that was chosen on the reference's calibration part.
 0.48 for 0.5) or period: EvoGym against itself, the ceiling of what another simulator can agree on
 (``python tools/fidelity_ceiling.py`` reads the files).
 
+``gait-search``: speed_bot and sampled bodies under the same random open-loop gaits that our ``open_loop``
+mode draws from (pgde_evaluator.open_loop.PeriodicGait's formula, four numbers in the unit cube), whole
+episodes from ``reset(seed=0)``: each gait's return and the furthest x its robot's mean point reached, in
+voxels.  Whether any such gait passes a task's first obstacle in EvoGym; ``python tools/open_loop_ceiling.py
+FILE`` replays the file's bodies and gaits in ours beside it.
+
 ``free-turn``: bodies floating in empty space under a column wave, and the angle they have turned
 after 25, 50 and 100 steps -- what sim.py's travel limits were checked against (docs/simulator.md).
 
@@ -108,6 +114,53 @@ def perturbed(args):
         print(f'{args.task}: body {n}/{len(indices)}', flush=True)
 
 
+SPEED_BOT = [[0, 0, 0, 0, 0], [2, 3, 3, 3, 1], [1, 3, 3, 3, 1], [3, 1, 0, 1, 3], [3, 0, 0, 0, 3]]
+
+
+def periodic_gait_action(body, z, t):
+    """pgde_evaluator.open_loop.PeriodicGait's action at env step t (its constants: the action box's middle
+    1.1 and half-width 0.5, periods 6-120 steps log-uniform); open_loop_ceiling.py checks that they agree."""
+    rows, cols = np.nonzero(np.isin(body, (3, 4)))
+    vertical = body[rows, cols] == 4
+    period = 6.0 * (120.0 / 6.0) ** z[0]
+    phase = 2 * np.pi * (z[1] - 0.5) * cols + 2 * np.pi * (z[2] - 0.5) * rows + 2 * np.pi * z[3] * vertical
+    return 1.1 + 0.5 * np.sin(2 * np.pi * t / period + phase)
+
+
+def gait_search(args):
+    import gymnasium as gym
+    import evogym.envs  # noqa: F401  (registers the tasks)
+    from evogym import sample_robot
+    random.seed(args.seed)
+    np.random.seed(args.seed)
+    bodies = [np.array(SPEED_BOT)] + [sample_robot((5, 5))[0].astype(int) for _ in range(args.bodies)]
+    gaits = np.random.default_rng(args.seed).random((args.gaits, 4))
+    results = []
+    for n, body in enumerate(bodies, 1):
+        per_gait = []
+        for z in gaits:
+            env = gym.make(args.task, body=body)
+            env.reset(seed=0)
+            sim = env.unwrapped.sim
+            total, x_max, steps = 0.0, -np.inf, 0
+            while True:
+                _, reward, terminated, truncated, _ = env.step(periodic_gait_action(body, z, steps))
+                total, steps = total + float(reward), steps + 1
+                x_max = max(x_max, float(sim.object_pos_at_time(sim.get_time(), 'robot').mean(1)[0]))
+                if terminated or truncated:
+                    break
+            env.close()
+            per_gait.append({'return': total, 'x_max': x_max, 'steps': steps})
+        results.append(per_gait)
+        Path(args.out).write_text(json.dumps({
+            'task': args.task, 'sampler_seed': args.seed, 'gaits': gaits.tolist(),
+            'first_actions': [[periodic_gait_action(bodies[0], z, t).tolist() for t in range(3)] for z in gaits],
+            'protocol': 'gym.make(task, body=body); reset(seed=0); whole episode; x_max: the robot mean point\'s '
+                        'largest x in voxels; bodies[0] is speed_bot', 'bodies': [b.tolist() for b in bodies[:n]],
+            'results': results}))
+        print(f'{args.task}: body {n}/{len(bodies)}, best return {max(r["return"] for r in per_gait):.3f}', flush=True)
+
+
 def free_turn(_args):
     from evogym import EvoSim, EvoWorld
     for body, mid, amplitude in FREE_BODIES:
@@ -143,11 +196,17 @@ def main(argv=None):
     pe.add_argument('--period-scale', type=float, default=1.0, help='gait periods times this (the reference: 1)')
     pe.add_argument('--indices', type=int, nargs='*', help="the reference's body indices (default: all the task has)")
     pe.add_argument('--out', required=True)
+    gs = sub.add_parser('gait-search', help='speed_bot and sampled bodies under random open-loop gaits of ours')
+    gs.add_argument('task')
+    gs.add_argument('--bodies', type=int, default=3, help='sampled bodies besides speed_bot')
+    gs.add_argument('--gaits', type=int, default=24)
+    gs.add_argument('--seed', type=int, default=3, help='sample_robot and gait seed')
+    gs.add_argument('--out', required=True)
     sub.add_parser('free-turn', help='free-floating bodies: how far they turn')
     args = parser.parse_args(argv)
     if args.command == 'episodes' and args.seed == 7:
         parser.error('seed 7 draws the reference bodies themselves; pick another')
-    {'episodes': episodes, 'perturbed': perturbed, 'free-turn': free_turn}[args.command](args)
+    {'episodes': episodes, 'perturbed': perturbed, 'gait-search': gait_search, 'free-turn': free_turn}[args.command](args)
     return 0
 
 
