@@ -10,6 +10,7 @@ Writes to the report folder:
                          seed, mean, std and bootstrap interval; the ordering check's comparisons
     curves_<task>.png    best-so-far fitness vs evaluations: mean over seeds, band = mean +- std
     pm_<task>.png        p_m per generation of every adaptive run (eq. 11)
+    bodies_<task>.png    each run's final best body: a row per method, a column per seed, with its fitness
     sweep_pm.png         Fig. 3: best fitness vs fixed p_m per task, adaptive PGDE as a reference line
     sweep_eps_eta_<task>.png  Fig. 4: mean best fitness over the epsilon x eta grid
 
@@ -66,6 +67,7 @@ class RunRecord:
     regressor_loss: float = math.nan  # mean over generations of the regressor's loss (eq. 4)
     generator_failures: int = 0
     simulator: str = ''         # the simulator's fingerprint recorded in the bag ('' when none was)
+    best_body: Optional[np.ndarray] = None  # the final best body (None when no evaluation succeeded)
 
     @property
     def complete(self) -> bool:
@@ -108,7 +110,8 @@ def record_of(bag: Path) -> Optional[RunRecord]:
                      best_origin=s[-1].best.origin if s[-1].best is not None else '', new_best=new_best,
                      confidence=mean_of('mean_confidence'), regressor_loss=mean_of('regressor_loss'),
                      generator_failures=sum(1 for x in reports if x.get('failed')),
-                     simulator=contents.versions.get(SIMULATOR_VERSION_KEY, ''))
+                     simulator=contents.versions.get(SIMULATOR_VERSION_KEY, ''),
+                     best_body=np.asarray(s[-1].best.body) if s[-1].best is not None else None)
 
 
 def collect(out: Path, specs) -> Dict[tuple, RunRecord]:
@@ -383,6 +386,36 @@ def plot_pm(records, task, labels, path) -> bool:
     return drawn
 
 
+def plot_bodies(records, task, labels, path) -> bool:
+    """Each run's final best body, a row per method and a column per seed, titled with its fitness."""
+    from .pictures import body_image
+    rows = [(m, sorted((k[2], records[k]) for k in records if k[0] == task and k[1] == m)) for m in labels]
+    rows = [(m, runs) for m, runs in rows if any(r.best_body is not None for _, r in runs)]
+    if not rows:
+        return False
+    n_cols = max(len(runs) for _, runs in rows)
+    plt = _plt()
+    fig, axes = plt.subplots(len(rows), n_cols, figsize=(1.5 * n_cols + 0.9, 1.7 * len(rows)), squeeze=False)
+    for i, (m, runs) in enumerate(rows):
+        for j in range(n_cols):
+            ax = axes[i][j]
+            ax.set_xticks([])
+            ax.set_yticks([])
+            for side in ax.spines.values():
+                side.set_visible(False)
+            if j < len(runs) and runs[j][1].best_body is not None:
+                seed, r = runs[j]
+                ax.imshow(body_image(r.best_body, 16))
+                ax.set_title(f'seed {seed}: {r.best:.2f}', fontsize=7)
+            if j == 0:
+                ax.set_ylabel(_title(m), fontsize=8)
+    fig.suptitle(f'{task}: final best body of each run', fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
 def plot_sweep_pm(rows, path) -> None:
     """rows: {task: ([(p_m, mean, std)], adaptive (mean, std) or None)}."""
     plt = _plt()
@@ -574,6 +607,8 @@ def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str 
         task_labels = [lab for lab in labels if any(k[0] == task and k[1] == lab for k in records)]
         if plot_pm(records, task, task_labels, report_dir / f'pm_{task}.png'):
             files.append(f'pm_{task}.png')
+        if plot_bodies(records, task, task_labels, report_dir / f'bodies_{task}.png'):
+            files.append(f'bodies_{task}.png')
 
     sweep = groups['sweep_pm']
     if sweep:

@@ -93,7 +93,7 @@ def test_tiny_bench_writes_tables_plots_json_then_resumes_nothing(tiny, capsys):
     assert diag.split('|')[-2].strip() == '0'  # no generator failures; GA has no generator figures:
     assert next(l for l in tables.splitlines() if l.startswith('| Walker-v0 | GA |') and l.count('|') == 8) \
         .split('|')[5].strip() == '-'
-    for name in ('curves_Walker-v0.png', 'pm_Walker-v0.png'):
+    for name in ('curves_Walker-v0.png', 'pm_Walker-v0.png', 'bodies_Walker-v0.png'):
         assert is_png(out / 'report' / name)
 
     # The statistics: per seed, bootstrap interval, the area under the best-so-far curve computed here from the bag.
