@@ -77,7 +77,9 @@ def test_open_loop_ceiling_replays_the_evogym_sides_gaits_and_refuses_other_ones
     import numpy as np
     from pgde_evaluator.open_loop import PeriodicGait
     evogym_measure, ceiling = load_tool('evogym_measure'), load_tool('open_loop_ceiling')
+    from pgde_core import SPEED_BOT
     speed_bot = np.array(evogym_measure.SPEED_BOT)
+    assert np.array_equal(speed_bot, SPEED_BOT)  # its own copy, as it runs where pgde_core is not installed
     gaits = np.random.default_rng(0).random((2, 4))
     for z in gaits:
         ours = PeriodicGait(speed_bot, z)
