@@ -22,23 +22,29 @@ import gymnasium
 import numpy as np
 
 import pgde_evaluator.tasks  # noqa: F401  (registers the pgde/* tasks)
+from pgde_evaluator.episodes import rollout
 from pgde_evaluator.open_loop import PeriodicGait
 from pgde_evaluator.sim import VOXEL
 
 
+class FurthestX(gymnasium.Wrapper):
+    """Keeps the largest x (voxels) the robot's centre of mass reaches after any step."""
+
+    def reset(self, **kwargs):
+        self.x_max = -np.inf
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        out = self.env.step(action)
+        self.x_max = max(self.x_max, float(self.env.unwrapped.com()[0]) / VOXEL)
+        return out
+
+
 def replay(task, body, z):
-    env = gymnasium.make(f'pgde/{task}', body=body)
-    env.reset(seed=0)
-    gait = PeriodicGait(body, z)
-    total, x_max = 0.0, -np.inf
-    while True:
-        _, reward, terminated, truncated, _ = env.step(gait(None))
-        total += float(reward)
-        x_max = max(x_max, float(env.unwrapped.com()[0]) / VOXEL)
-        if terminated or truncated:
-            break
+    env = FurthestX(gymnasium.make(f'pgde/{task}', body=body))
+    total = rollout(env, PeriodicGait(body, z), seed=0)
     env.close()
-    return {'return': total, 'x_max': x_max}
+    return {'return': total, 'x_max': env.x_max}
 
 
 def summary(per_gait):
