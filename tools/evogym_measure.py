@@ -53,29 +53,40 @@ def gait_action(gait, rows, cols, t, amplitude=0.5, period_scale=1.0):
     return 1.1 + amplitude * np.sin(2 * np.pi * t / (gait['period'] * period_scale) + phase)
 
 
-def episode(task, body, gait, amplitude=0.5, period_scale=1.0):
+def episode(task, body, action_at, max_steps=STEPS):
+    """One episode from ``reset(seed=0)`` under ``action_at(t)``, up to ``max_steps`` env steps (None: until
+    the env ends it): the return, the robot's mean point every SAMPLE_EVERY steps and at the end, and the
+    largest x it reached, in voxels."""
     import gymnasium as gym
     import evogym.envs  # noqa: F401  (registers the tasks)
     env = gym.make(task, body=body)
     env.reset(seed=0)
     sim = env.unwrapped.sim
-    rows, cols = np.nonzero(np.isin(body, (3, 4)))
 
     def com():
         return sim.object_pos_at_time(sim.get_time(), 'robot').mean(1).tolist()   # voxels
-    out = {'com': [com()], 'return': 0.0}
+    out = {'com': [com()], 'return': 0.0, 'x_max': -np.inf}
     steps, terminated = 0, False
-    for t in range(STEPS):
-        _, reward, terminated, truncated, _ = env.step(gait_action(gait, rows, cols, t, amplitude, period_scale))
+    while max_steps is None or steps < max_steps:
+        _, reward, terminated, truncated, _ = env.step(action_at(steps))
         out['return'] += float(reward)
         steps += 1
+        position = com()
+        out['x_max'] = max(out['x_max'], position[0])
         if steps % SAMPLE_EVERY == 0:
-            out['com'].append(com())
+            out['com'].append(position)
         if terminated or truncated:
             break
     out.update(com_end=com(), ended_at=steps, terminated=bool(terminated and steps < STEPS))
     env.close()
     return out
+
+
+def reference_episode(task, body, gait, amplitude=0.5, period_scale=1.0):
+    """The reference's protocol: 500 steps at most, the fields its file has."""
+    rows, cols = np.nonzero(np.isin(body, (3, 4)))
+    out = episode(task, body, lambda t: gait_action(gait, rows, cols, t, amplitude, period_scale))
+    return {key: out[key] for key in ('com', 'return', 'com_end', 'ended_at', 'terminated')}
 
 
 def episodes(args):
@@ -86,7 +97,7 @@ def episodes(args):
     bodies = [sample_robot((5, 5))[0].astype(int) for _ in range(args.bodies)]
     results = []
     for n, body in enumerate(bodies, 1):
-        results.append([episode(args.task, body, g) for g in gaits])
+        results.append([reference_episode(args.task, body, g) for g in gaits])
         Path(args.out).write_text(json.dumps({
             'task': args.task, 'sampler_seed': args.seed, 'gaits': [g['name'] for g in gaits],
             'protocol': 'gym.make(task, body=body); reset(seed=0); up to 500 steps; com in voxels every 25 steps',
@@ -104,7 +115,7 @@ def perturbed(args):
         sys.exit(f'{args.task} has the reference bodies 0-{n_bodies - 1} only')
     results = []
     for n, i in enumerate(indices, 1):
-        results.append([episode(args.task, np.array(ref['bodies'][i]), g, args.amplitude, args.period_scale)
+        results.append([reference_episode(args.task, np.array(ref['bodies'][i]), g, args.amplitude, args.period_scale)
                         for g in ref['gaits']])
         Path(args.out).write_text(json.dumps({
             'task': args.task, 'gaits': [g['name'] for g in ref['gaits']], 'reference_indices': indices[:n],
@@ -128,8 +139,6 @@ def periodic_gait_action(body, z, t):
 
 
 def gait_search(args):
-    import gymnasium as gym
-    import evogym.envs  # noqa: F401  (registers the tasks)
     from evogym import sample_robot
     random.seed(args.seed)
     np.random.seed(args.seed)
@@ -139,18 +148,8 @@ def gait_search(args):
     for n, body in enumerate(bodies, 1):
         per_gait = []
         for z in gaits:
-            env = gym.make(args.task, body=body)
-            env.reset(seed=0)
-            sim = env.unwrapped.sim
-            total, x_max, steps = 0.0, -np.inf, 0
-            while True:
-                _, reward, terminated, truncated, _ = env.step(periodic_gait_action(body, z, steps))
-                total, steps = total + float(reward), steps + 1
-                x_max = max(x_max, float(sim.object_pos_at_time(sim.get_time(), 'robot').mean(1)[0]))
-                if terminated or truncated:
-                    break
-            env.close()
-            per_gait.append({'return': total, 'x_max': x_max, 'steps': steps})
+            out = episode(args.task, body, lambda t: periodic_gait_action(body, z, t), max_steps=None)
+            per_gait.append({'return': out['return'], 'x_max': out['x_max'], 'steps': out['ended_at']})
         results.append(per_gait)
         Path(args.out).write_text(json.dumps({
             'task': args.task, 'sampler_seed': args.seed, 'gaits': gaits.tolist(),
