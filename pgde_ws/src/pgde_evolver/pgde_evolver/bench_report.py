@@ -329,6 +329,17 @@ def _plt():
     return plt
 
 
+def _save_lines(plt, fig, ax, drawn, path) -> bool:
+    """Grid and legend, and the file written only when a line was drawn (an empty plot is no picture)."""
+    ax.grid(alpha=0.3)
+    if drawn:
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return drawn
+
+
 def plot_curves(records, task, labels, path) -> bool:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
@@ -349,13 +360,7 @@ def plot_curves(records, task, labels, path) -> bool:
     ax.set_xlabel('fitness evaluations')
     ax.set_ylabel('best-so-far fitness')
     ax.set_title(f'{task}: mean over seeds, band = mean +- std (ddof=1)')
-    ax.grid(alpha=0.3)
-    if drawn:
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return drawn
+    return _save_lines(plt, fig, ax, drawn, path)
 
 
 def plot_pm(records, task, labels, path) -> bool:
@@ -377,13 +382,7 @@ def plot_pm(records, task, labels, path) -> bool:
     ax.set_ylim(0, 1)
     ax.set_title(f'{task}: p_m per generation (eq. 11), one line per seed,\n'
                  f'seeds offset by {PM_PLOT_OFFSET} so that equal trajectories stay visible', fontsize=9)
-    ax.grid(alpha=0.3)
-    if drawn:
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return drawn
+    return _save_lines(plt, fig, ax, drawn, path)
 
 
 def plot_bodies(records, task, labels, path) -> bool:
