@@ -179,7 +179,7 @@ def run_one(job: dict) -> dict:
     t0 = time.monotonic()
     spec, config, out = job['spec'], EvolutionConfig.from_dict(job['config']), Path(job['out'])
     bag = spec.bag_path(out)
-    info = dict(spec=spec, resumed=False, error='', best=math.nan)
+    info = dict(spec=spec, resumed=False, error='', best=math.nan, evaluations=0)
     try:
         if job['simulator'] != (ROS_SIMULATOR if job.get('ros') else local_simulator()):
             raise RuntimeError('the simulator changed since the bench started; run the bench again')
@@ -211,6 +211,7 @@ def run_one(job: dict) -> dict:
             for stale in run_files(bag)[1:]:
                 stale.unlink()
         info['best'] = float(result.best_fitness)
+        info['evaluations'] = result.evaluations_used - (config.budget - job['evaluations_left'])
     except Exception as exc:  # one broken run must not stop the bench; it is reported and re-run next time
         info['error'] = ' '.join(f'{type(exc).__name__}: {exc}'.split())  # one line per run, also here
     info['wall_s'] = time.monotonic() - t0
@@ -225,6 +226,19 @@ def _fmt_duration(seconds: float) -> str:
         return '?'
     seconds = int(round(seconds))
     return f'{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}'
+
+
+def eta_seconds(finished: Sequence[dict], evaluations_left: Sequence[int], workers: int) -> float:
+    """Time left: the finished runs' seconds per evaluation x the evaluations the unfinished runs have
+    left / the runs at once.  Per evaluation, not per run: the presets' budgets differ by task, and a
+    resumed run's wall time covers only its own part.  The runs in progress count whole, so it errs
+    long by at most one run's share per worker.  Elapsed / runs done would count the first runs'
+    parallel start twice.  Failed runs say nothing of the rate; NaN until a run has evaluated."""
+    timed = [i for i in finished if not i['error'] and i['evaluations'] > 0]
+    if not timed:
+        return math.nan
+    per_evaluation = sum(i['wall_s'] for i in timed) / sum(i['evaluations'] for i in timed)
+    return per_evaluation * sum(evaluations_left) / max(1, min(workers, len(evaluations_left)))
 
 
 @dataclass
@@ -242,16 +256,18 @@ def plan(preset: dict, specs: Sequence[RunSpec], out: Path, weights: Optional[st
     for spec in specs:
         config = run_config(preset, spec, out)
         try:
-            status, path, _ = run_status(spec, config, out, generator, simulator)
+            status, path, contents = run_status(spec, config, out, generator, simulator)
         except ValueError as exc:
             result.errors.append(str(exc))
             continue
         if status == 'done':
             result.done.append(spec)
             continue
+        used = contents.summaries[-1].evaluations_used if status == 'partial' and contents.summaries else 0
         result.jobs.append(dict(spec=spec, config=config.to_dict(), out=str(out), evaluator=preset.get('evaluator', {}),
                                 weights=weights, generator=generator, preset=preset.get('source', ''),
-                                simulator=simulator, resume_from=str(path) if status == 'partial' else None))
+                                simulator=simulator, resume_from=str(path) if status == 'partial' else None,
+                                evaluations_left=config.budget - used))
     return result
 
 
@@ -289,8 +305,8 @@ def run_bench(preset: dict, specs: Sequence[RunSpec], out: Path, workers: int, w
         for n, info in enumerate(pool.imap_unordered(run_one, jobs), start=1):
             infos.append(info)
             finished += 1
-            # runs left x mean run time / workers (elapsed / n would count the first runs' parallel start twice)
-            eta = sum(i['wall_s'] for i in infos) / n * (len(jobs) - n) / min(workers, len(jobs))
+            left = [j for j in jobs if j['spec'] not in {i['spec'] for i in infos}]
+            eta = eta_seconds(infos, [j['evaluations_left'] for j in left], workers)
             s = info['spec']
             what = f'FAILED ({info["error"]})' if info['error'] else f'best {info["best"]:9.4f}'
             log(f'{s.task:<24} {s.label:<18} seed {s.seed:<3} {what} | {_fmt_duration(info["wall_s"])}'

@@ -140,6 +140,9 @@ def test_truncated_bag_is_resumed_to_the_same_run(tiny, capsys, tmp_path):
         if len(read_run(bag).summaries) < len(full.summaries):
             break
     assert 0 < len(read_run(bag).summaries) < len(full.summaries)
+    loaded = bench_presets.load_preset(preset)
+    todo = bench.plan(loaded, bench_presets.run_specs(loaded, methods=['ga']), work, weights, bench.local_simulator())
+    assert [j['evaluations_left'] for j in todo.jobs] == [8 - read_run(bag).summaries[-1].evaluations_used]
 
     code, lines = run_main(capsys, '--preset', preset, '--out', work, '--weights', weights, '--methods', 'ga')
     assert code == 0
@@ -151,6 +154,17 @@ def test_truncated_bag_is_resumed_to_the_same_run(tiny, capsys, tmp_path):
     assert [s.best_fitness for s in resumed.summaries] == [s.best_fitness for s in full.summaries]
     assert [[r.candidate.id for r in s.offspring] for s in resumed.summaries] == \
         [[r.candidate.id for r in s.offspring] for s in full.summaries]
+
+
+def test_eta_is_seconds_per_evaluation_times_evaluations_left():
+    finished = [dict(error='', evaluations=50, wall_s=100.0),     # a resumed run: half its budget
+                dict(error='', evaluations=100, wall_s=200.0),
+                dict(error='FileNotFoundError: x', evaluations=0, wall_s=5.0)]   # says nothing of the rate
+    assert bench.eta_seconds(finished, [150, 200], workers=2) == 2.0 * 350 / 2
+    assert bench.eta_seconds(finished, [150], workers=2) == 2.0 * 150     # one run left: one worker busy
+    assert bench.eta_seconds(finished, [], workers=2) == 0.0
+    assert math.isnan(bench.eta_seconds(finished[2:], [10], workers=2))
+    assert bench._fmt_duration(math.nan) == '?'
 
 
 def test_bag_with_other_parameters_is_reported_not_overwritten(tiny, capsys, tmp_path):
