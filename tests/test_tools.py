@@ -1,5 +1,6 @@
 """The measurement scripts in tools/ that feed the docs, checked on data they can make without EvoGym."""
 
+import argparse
 import importlib.util
 import json
 from pathlib import Path
@@ -94,3 +95,76 @@ def test_open_loop_ceiling_replays_the_evogym_sides_gaits_and_refuses_other_ones
     other['first_actions'][1][0][0] += 0.1
     with pytest.raises(ValueError, match='PeriodicGait'):
         ceiling.compare(other)
+
+
+def test_evolved_in_evogym_recovers_the_fitted_gait_and_refits_the_bags_fitness(tmp_path):
+    # export repeats each run's evaluation with the run's own seed and refuses when the fitness differs
+    # from the bag's; the gait it hands to EvoGym must redraw the fitted one exactly
+    import shutil
+    import numpy as np
+    from pgde_evaluator.open_loop import PeriodicGait
+    evolved = load_tool('evolved_in_evogym')
+    body = np.array([[3, 3, 4, 0, 1], [1, 4, 3, 2, 2], [0, 3, 4, 4, 1], [1, 1, 3, 0, 0], [2, 4, 0, 3, 3]])
+    fitted = PeriodicGait(body, np.array([0.4, 0.9, 0.2, 0.7]))
+    again = PeriodicGait(body, evolved.gait_numbers(body, fitted))
+    assert np.allclose([again(None) for _ in range(30)], [fitted(None) for _ in range(30)])
+    bag = TOOLS.parent / 'docs/results/tuning-screened-elite/bags/Pusher-v0/pgde/seed100.mcap'
+    (tmp_path / 'Pusher-v0' / 'pgde').mkdir(parents=True)
+    shutil.copy(bag, tmp_path / 'Pusher-v0' / 'pgde' / 'seed100.mcap')
+    args = argparse.Namespace(bench_out=str(tmp_path), task='Pusher-v0', random_gaits=1, seed=3,
+                              out=str(tmp_path / 'ours.json'))
+    data = evolved.export(args)
+    assert [r['method'] for r in data['runs']] == ['pgde'] and len(data['gaits'][0]) == 2
+    # the fitted gait replayed from reset(seed=0) scores the bag's fitness: the tasks do not draw from the seed
+    assert data['ours'][0][0]['return'] == pytest.approx(data['runs'][0]['fitness'])
+
+
+def test_evolved_in_evogym_compares_per_body_and_method_and_checks_the_evogym_sides_gaits():
+    import numpy as np
+    evogym_measure, evolved = load_tool('evogym_measure'), load_tool('evolved_in_evogym')
+    rng = np.random.default_rng(0)
+    bodies = [np.array(evogym_measure.SPEED_BOT)] * 4
+    gaits = [rng.random((2, 4)) for _ in bodies]
+    ours = {'task': 'Walker-v0', 'bodies': [b.tolist() for b in bodies], 'gaits': [g.tolist() for g in gaits],
+            'runs': [{'method': m, 'seed': s, 'fitness': f} for m, s, f in
+                     [('ga', 0, 1.0), ('ga', 1, 2.0), ('pgde', 0, 3.0), ('pgde', 1, 4.0)]],
+            'ours': [[{'return': f}, {'return': -f}] for f in (1.0, 2.0, 3.0, 4.0)]}
+    evogym = {'task': 'Walker-v0', 'first_actions': [evogym_measure.first_actions(b, g) for b, g in zip(bodies, gaits)],
+              'results': [[{'return': f / 2}, {'return': f}] for f in (1.0, 2.0, 3.0, 4.0)]}
+    fit = {'task': 'Walker-v0', 'runs': ours['runs'], 'results': [{'fitness': f} for f in (2.0, 1.0, 4.0, 3.0)]}
+    result = evolved.compare(ours, evogym, fit)
+    assert result['rho_fitted'] == pytest.approx(1.0) and result['rho_random_best'] == pytest.approx(-1.0)
+    assert result['rho_fitness'] == pytest.approx(0.6)
+    assert result['per_method']['pgde'] == pytest.approx({'fitness': 3.5, 'fitness_evogym': 3.5, 'fitted_ours': 3.5,
+                                                          'fitted_evogym': 1.75, 'random_ours': -3.5,
+                                                          'random_evogym': 3.5, 'n': 2})
+    with pytest.raises(ValueError, match='fit file'):
+        evolved.compare(ours, evogym, dict(fit, runs=ours['runs'][:3]))
+    evogym['first_actions'][2][1][0][0] += 0.1
+    with pytest.raises(ValueError, match='PeriodicGait'):
+        evolved.compare(ours, evogym)
+    with pytest.raises(ValueError, match='not of these bodies'):
+        evolved.compare(ours, dict(evogym, results=evogym['results'][:3]))
+
+
+def test_evogym_measure_fit_runs_our_open_loop_evaluator_unchanged(tmp_path, monkeypatch):
+    # `fit` must give what our evaluator gives, only on EvoGym's env; here a stand-in evogym module and one
+    # of our tasks take EvoGym's place, so the fitness must equal evaluate_body's for the same seed and steps
+    import sys
+    import types
+    import numpy as np
+    from pgde_evaluator import open_loop
+    from pgde_evaluator.evaluation import evaluate_body
+    evogym_measure = load_tool('evogym_measure')
+    monkeypatch.setattr(open_loop, 'make_env', open_loop.make_env)   # restored afterwards
+    monkeypatch.setattr(sys, 'path', list(sys.path))
+    monkeypatch.setitem(sys.modules, 'evogym', types.ModuleType('evogym'))
+    monkeypatch.setitem(sys.modules, 'evogym.envs', types.ModuleType('evogym.envs'))
+    body = np.array(evogym_measure.SPEED_BOT)
+    request = tmp_path / 'evolved.json'
+    request.write_text(json.dumps({'task': 'pgde/Walker-v0', 'bodies': [body.tolist()],
+                                   'runs': [{'method': 'ga', 'seed': 0, 'fitness': 0.0, 'eval_seed': 5,
+                                             'mode': 'open_loop', 'steps': 900}]}))
+    evogym_measure.main(['fit', str(request), '--out', str(tmp_path / 'fit.json')])
+    fitted = json.loads((tmp_path / 'fit.json').read_text())['results'][0]['fitness']
+    assert fitted == evaluate_body(body, 'pgde/Walker-v0', 'open_loop', steps=900, seed=5).fitness

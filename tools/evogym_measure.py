@@ -24,10 +24,18 @@ episodes from ``reset(seed=0)``: each gait's return and the furthest x its robot
 voxels.  Whether any such gait passes a task's first obstacle in EvoGym; ``python tools/open_loop_ceiling.py
 FILE`` replays the file's bodies and gaits in ours beside it.
 
+``gaits``: the bodies of a file, each under its own list of those gaits (whole episodes from ``reset(seed=0)``):
+``python tools/evolved_in_evogym.py`` writes the file from a bench's bags (each run's final best body, the gait
+our evaluator fitted to it, and random gaits) and compares the two simulators on the bodies evolution chose.
+
+``fit``: the same file's bodies under our own open-loop evaluator (pgde_evaluator.open_loop, from the project's
+sources) run on EvoGym's env: the fitness EvoGym would have given each run's final best body.
+
 ``free-turn``: bodies floating in empty space under a column wave, and the angle they have turned
 after 25, 50 and 100 steps -- what sim.py's travel limits were checked against (docs/simulator.md).
 
-This script only drives EvoGym through its public Python API; nothing of EvoGym is in the project.
+This script only drives EvoGym through its public Python API (``fit`` with the project's own fitter);
+nothing of EvoGym is in the project.
 """
 
 import argparse
@@ -138,6 +146,21 @@ def periodic_gait_action(body, z, t):
     return 1.1 + 0.5 * np.sin(2 * np.pi * t / period + phase)
 
 
+def gait_returns(task, body, gaits):
+    """Whole episodes of ``body`` under each gait (PeriodicGait's four numbers): return, furthest x, steps."""
+    runs = [episode(task, body, lambda t, z=z: periodic_gait_action(body, z, t), max_steps=None) for z in gaits]
+    return [{'return': r['return'], 'x_max': r['x_max'], 'steps': r['ended_at']} for r in runs]
+
+
+def first_actions(body, gaits):
+    """Each gait's first three actions on ``body``: the reader checks them against its own PeriodicGait."""
+    return [[periodic_gait_action(body, z, t).tolist() for t in range(3)] for z in gaits]
+
+
+GAITS_PROTOCOL = ('gym.make(task, body=body); reset(seed=0); whole episode; x_max: the robot mean point\'s '
+                  'largest x in voxels')
+
+
 def gait_search(args):
     from evogym import sample_robot
     random.seed(args.seed)
@@ -146,18 +169,54 @@ def gait_search(args):
     gaits = np.random.default_rng(args.seed).random((args.gaits, 4))
     results = []
     for n, body in enumerate(bodies, 1):
-        per_gait = []
-        for z in gaits:
-            out = episode(args.task, body, lambda t: periodic_gait_action(body, z, t), max_steps=None)
-            per_gait.append({'return': out['return'], 'x_max': out['x_max'], 'steps': out['ended_at']})
-        results.append(per_gait)
+        results.append(gait_returns(args.task, body, gaits))
         Path(args.out).write_text(json.dumps({
             'task': args.task, 'sampler_seed': args.seed, 'gaits': gaits.tolist(),
-            'first_actions': [[periodic_gait_action(bodies[0], z, t).tolist() for t in range(3)] for z in gaits],
-            'protocol': 'gym.make(task, body=body); reset(seed=0); whole episode; x_max: the robot mean point\'s '
-                        'largest x in voxels; bodies[0] is speed_bot', 'bodies': [b.tolist() for b in bodies[:n]],
+            'first_actions': first_actions(bodies[0], gaits),
+            'protocol': GAITS_PROTOCOL + '; bodies[0] is speed_bot', 'bodies': [b.tolist() for b in bodies[:n]],
             'results': results}))
-        print(f'{args.task}: body {n}/{len(bodies)}, best return {max(r["return"] for r in per_gait):.3f}', flush=True)
+        print(f'{args.task}: body {n}/{len(bodies)}, best return {max(r["return"] for r in results[-1]):.3f}', flush=True)
+
+
+def gaits_of_file(args):
+    """The bodies of a file, each under its own list of gaits (``{"task", "bodies", "gaits": [[z, ...] per
+    body]}``, as tools/evolved_in_evogym.py writes it)."""
+    request = json.loads(Path(args.file).read_text())
+    bodies, gaits = [np.array(b) for b in request['bodies']], [np.array(g) for g in request['gaits']]
+    results = []
+    for n, (body, own) in enumerate(zip(bodies, gaits), 1):
+        results.append(gait_returns(request['task'], body, own))
+        Path(args.out).write_text(json.dumps({
+            'task': request['task'], 'request': Path(args.file).name, 'protocol': GAITS_PROTOCOL,
+            'first_actions': [first_actions(b, g) for b, g in zip(bodies[:n], gaits[:n])], 'results': results}))
+        print(f'{request["task"]}: body {n}/{len(bodies)}', flush=True)
+
+
+def fit(args):
+    """The bodies of a file under our own open-loop evaluator with EvoGym's env in place of ours: the
+    fitness that EvoGym would give the runs' bodies.  pgde_evaluator.open_loop is imported from the
+    project's sources (it needs only numpy, gymnasium and pgde_core's morphology) and runs unchanged; only
+    the env it makes is EvoGym's, each evaluation with its run's own seed and steps."""
+    src = Path(__file__).resolve().parents[1] / 'pgde_ws/src'
+    sys.path[:0] = [str(src / 'pgde_core'), str(src / 'pgde_evaluator')]
+    import gymnasium as gym
+    import evogym.envs  # noqa: F401  (registers the tasks)
+    from pgde_evaluator import episodes, open_loop
+    open_loop.make_env = lambda body, task, clock: episodes.TimedEnv(gym.make(task, body=body), clock)
+    request = json.loads(Path(args.file).read_text())
+    results = []
+    for n, (body, run) in enumerate(zip(request['bodies'], request['runs']), 1):
+        if run['mode'] != 'open_loop':
+            sys.exit(f"{run['method']} seed {run['seed']}: evaluated by {run['mode']}; only open_loop is replayed")
+        clock = episodes.SimClock()
+        fitness, _ = open_loop.fit_and_evaluate(np.array(body), request['task'], run['steps'], run['eval_seed'], clock)
+        results.append({'fitness': float(fitness), 'env_steps': clock.steps})
+        Path(args.out).write_text(json.dumps({
+            'task': request['task'], 'request': Path(args.file).name, 'runs': request['runs'][:n],
+            'protocol': "pgde_evaluator.open_loop.fit_and_evaluate on EvoGym's env, each run's eval_seed and steps",
+            'results': results}))
+        print(f"{request['task']}: body {n}/{len(request['bodies'])}: {run['method']} seed {run['seed']}, fitness "
+              f"{fitness:.3f} (ours {run['fitness']:.3f})", flush=True)
 
 
 def free_turn(_args):
@@ -201,11 +260,18 @@ def main(argv=None):
     gs.add_argument('--gaits', type=int, default=24)
     gs.add_argument('--seed', type=int, default=3, help='sample_robot and gait seed')
     gs.add_argument('--out', required=True)
+    ga = sub.add_parser('gaits', help="a file's bodies, each under its own open-loop gaits")
+    ga.add_argument('file', help='{"task", "bodies", "gaits": [[z, ...] per body]}')
+    ga.add_argument('--out', required=True)
+    fi = sub.add_parser('fit', help="a file's bodies under our open-loop evaluator, on EvoGym's env")
+    fi.add_argument('file', help='tools/evolved_in_evogym.py export\'s output')
+    fi.add_argument('--out', required=True)
     sub.add_parser('free-turn', help='free-floating bodies: how far they turn')
     args = parser.parse_args(argv)
     if args.command == 'episodes' and args.seed == 7:
         parser.error('seed 7 draws the reference bodies themselves; pick another')
-    {'episodes': episodes, 'perturbed': perturbed, 'gait-search': gait_search, 'free-turn': free_turn}[args.command](args)
+    {'episodes': episodes, 'perturbed': perturbed, 'gait-search': gait_search, 'gaits': gaits_of_file,
+     'fit': fit, 'free-turn': free_turn}[args.command](args)
     return 0
 
 

@@ -1,0 +1,180 @@
+#!/usr/bin/env python3
+"""Do the bodies that evolution chose in our simulator rank the same in EvoGym?
+
+The reference (bench_fidelity) measures our simulator on random bodies; a benchmark's result rests on
+the bodies its methods end with.  This takes each finished run's final best body from a bench's bags and
+plays it, in both simulators, under the same open-loop gaits: the gait our evaluator fitted to it (the
+fit is repeated with the run's own evaluation seed, and its fitness checked against the bag's) and
+``--random-gaits`` random gaits shared by every body.
+
+    source pgde_ws/install/setup.bash && source .venv/bin/activate
+    python tools/evolved_in_evogym.py export runs/bench-standard --task Pusher-v0 --out evolved.json
+    /tmp/evogym-venv/bin/python tools/evogym_measure.py gaits evolved.json --out evolved-evogym.json
+    /tmp/evogym-venv/bin/python tools/evogym_measure.py fit evolved.json --out evolved-evogym-fit.json
+    python tools/evolved_in_evogym.py compare evolved.json evolved-evogym.json --fit evolved-evogym-fit.json [--json]
+
+``compare`` prints per body the return in both simulators under the fitted gait and under the best of the
+random gaits, and (``--fit``) the fitness our open-loop evaluator gives the body on EvoGym's env (the same
+fitter, seed and steps as the bench's evaluation: what the bench would have recorded in EvoGym); Spearman's
+rho over the bodies for each; and each method's mean of each.
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+from scipy.stats import spearmanr
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))   # the sibling tool, also when loaded by path (tests)
+from open_loop_ceiling import replay  # noqa: E402
+from pgde_evaluator.evaluation import evaluate_body
+from pgde_evaluator.open_loop import T_MAX, T_MIN, PeriodicGait
+from pgde_evolver.bag import read_run
+from pgde_evolver.bench_presets import task_id
+from pgde_core import ACTUATORS, V_ACT
+
+
+def gait_numbers(body, gait: PeriodicGait) -> np.ndarray:
+    """The four numbers z of a fitted PeriodicGait (it keeps only its period and phases): the period from
+    its formula, the three phase slopes by least squares; raises ValueError unless z redraws the gait."""
+    rows, cols = np.nonzero(np.isin(body, ACTUATORS))
+    vertical = (body[rows, cols] == V_ACT).astype(float)
+    slopes = np.linalg.lstsq(np.stack([cols, rows, vertical], 1).astype(float), gait.phase, rcond=None)[0]
+    z = np.array([np.log(gait.period / T_MIN) / np.log(T_MAX / T_MIN), slopes[0] / (2 * np.pi) + 0.5,
+                  slopes[1] / (2 * np.pi) + 0.5, slopes[2] / (2 * np.pi)])
+    again = PeriodicGait(body, z)
+    if not (np.isclose(again.period, gait.period) and np.allclose(again.phase, gait.phase, atol=1e-9)):
+        raise ValueError('the fitted gait is not of PeriodicGait\'s formula')
+    return z
+
+
+def finished_runs(bench_out: Path, task: str):
+    """(method, seed, final best Candidate, its fitness, evaluator mode, steps) of each finished run of ``task``."""
+    for bag in sorted((bench_out / task).glob('*/seed*.mcap')):
+        if not bag.stem[len('seed'):].isdigit():    # seed<k>.resume<n>.mcap: an interrupted resume's file
+            continue
+        contents = read_run(bag)
+        last = contents.summaries[-1] if contents.summaries else None
+        if last is None or last.best is None or last.evaluations_used < int(contents.parameters['budget']):
+            continue
+        mode, steps = contents.versions['bench_evaluator'].split()[:2]
+        yield bag.parent.name, int(bag.stem[len('seed'):]), last.best, float(last.best_fitness), mode, int(steps)
+
+
+def export(args) -> dict:
+    random_gaits = np.random.default_rng(args.seed).random((args.random_gaits, 4))
+    runs, bodies, gaits, ours = [], [], [], []
+    for method, seed, best, fitness, mode, steps in finished_runs(Path(args.bench_out), args.task):
+        if mode != 'open_loop':
+            raise ValueError(f'{method} seed {seed} was evaluated by {mode}, not open_loop')
+        body = np.asarray(best.body)
+        outcome = evaluate_body(body, task=task_id(args.task), mode=mode, steps=steps, seed=best.seed)
+        if outcome.fitness != fitness:
+            raise ValueError(f'{method} seed {seed}: the fit gives {outcome.fitness}, the bag says {fitness}')
+        own = np.vstack([gait_numbers(body, outcome.controller), random_gaits])
+        runs.append({'method': method, 'seed': seed, 'fitness': fitness, 'eval_seed': int(best.seed),
+                     'mode': mode, 'steps': steps})
+        bodies.append(body.tolist())
+        gaits.append(own.tolist())
+        ours.append([replay(args.task, body, z) for z in own])
+        print(f'{args.task}: {method} seed {seed}: fitness {fitness:.3f}, fitted gait {ours[-1][0]["return"]:.3f} '
+              f'from reset(seed=0)', flush=True)
+    if not runs:
+        raise ValueError(f'no finished run of {args.task} under {args.bench_out}')
+    data = {'task': args.task, 'bench': str(args.bench_out), 'random_gait_seed': args.seed, 'runs': runs,
+            'bodies': bodies, 'gaits': gaits, 'ours': ours,
+            'note': "gaits[i][0] is the gait our evaluator fitted to body i, the rest random; ours: replayed "
+                    "from reset(seed=0), whole episodes"}
+    Path(args.out).write_text(json.dumps(data))
+    return data
+
+
+def compare(ours: dict, evogym: dict, fitted_in_evogym: Optional[dict] = None) -> dict:
+    """Per body and per method, both simulators; with ``fitted_in_evogym`` (evogym_measure.py fit's output)
+    also the fitness our evaluator gives each body on EvoGym's env.  Raises ValueError when the files do not
+    belong together."""
+    if evogym['task'] != ours['task'] or len(evogym['results']) != len(ours['bodies']):
+        raise ValueError('the EvoGym file is not of these bodies (task or count differ; was it finished?)')
+    for body, own, actions in zip(ours['bodies'], ours['gaits'], evogym['first_actions']):
+        for z, first in zip(own, actions):
+            gait = PeriodicGait(np.array(body), np.array(z))
+            if not np.allclose([gait(None) for _ in first], first, atol=1e-5):
+                raise ValueError("the EvoGym side's gaits are not PeriodicGait's formula")
+    if fitted_in_evogym is not None and (fitted_in_evogym['task'] != ours['task']
+                                         or fitted_in_evogym['runs'] != ours['runs']):
+        raise ValueError('the EvoGym fit file is not of these runs (task or runs differ; was it finished?)')
+    rows = []
+    for i, (run, mine, theirs) in enumerate(zip(ours['runs'], ours['ours'], evogym['results'])):
+        rows.append(dict(run, fitted_ours=mine[0]['return'], fitted_evogym=theirs[0]['return'],
+                         random_ours=max(r['return'] for r in mine[1:]) if len(mine) > 1 else float('nan'),
+                         random_evogym=max(r['return'] for r in theirs[1:]) if len(theirs) > 1 else float('nan'),
+                         fitness_evogym=(fitted_in_evogym['results'][i]['fitness'] if fitted_in_evogym
+                                         else float('nan'))))
+
+    def rho(a, b):
+        return float(spearmanr([r[a] for r in rows], [r[b] for r in rows])[0]) if len(rows) > 2 else float('nan')
+    methods = {}
+    for r in rows:
+        methods.setdefault(r['method'], []).append(r)
+    per_method = {m: {k: float(np.mean([r[k] for r in rs])) for k in FIGURES} | {'n': len(rs)}
+                  for m, rs in methods.items()}
+    return {'task': ours['task'], 'bodies': rows, 'per_method': per_method,
+            'rho_fitted': rho('fitted_ours', 'fitted_evogym'), 'rho_random_best': rho('random_ours', 'random_evogym'),
+            'rho_fitness': rho('fitness', 'fitness_evogym')}
+
+
+FIGURES = ('fitness', 'fitness_evogym', 'fitted_ours', 'fitted_evogym', 'random_ours', 'random_evogym')
+
+
+def print_comparison(result: dict) -> None:
+    print(f"{result['task']}: each finished run's final best body; returns from reset(seed=0), whole episodes")
+    header = (f"{'fitness: ours':>13} {'EvoGym':>7} | {'fitted gait: ours':>17} {'EvoGym':>7} | "
+              f"{'best random gait: ours':>22} {'EvoGym':>7}")
+
+    def figures(r):
+        return (f"{r['fitness']:>13.3f} {r['fitness_evogym']:>7.3f} | {r['fitted_ours']:>17.3f} {r['fitted_evogym']:>7.3f} | "
+                f"{r['random_ours']:>22.3f} {r['random_evogym']:>7.3f}")
+    print(f"{'method':<18} {'seed':>4} {header}")
+    for r in result['bodies']:
+        print(f"{r['method']:<18} {r['seed']:>4} {figures(r)}")
+    print(f"\nSpearman rho over the bodies, ours vs EvoGym: fitness (our evaluator on each) {result['rho_fitness']:.3f}, "
+          f"the gait fitted in ours {result['rho_fitted']:.3f}, the best random gait {result['rho_random_best']:.3f}")
+    print(f"\n{'method (mean over seeds)':<20} {'n':>2} {header}")
+    for m, s in sorted(result['per_method'].items(), key=lambda kv: -kv[1]['fitness']):
+        print(f"{m:<20} {s['n']:>2} {figures(s)}")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest='command', required=True)
+    ex = sub.add_parser('export', help="the finished runs' best bodies and gaits, played in ours")
+    ex.add_argument('bench_out', help="a bench's --out folder")
+    ex.add_argument('--task', default='Pusher-v0')
+    ex.add_argument('--random-gaits', type=int, default=12)
+    ex.add_argument('--seed', type=int, default=3, help='seed of the random gaits')
+    ex.add_argument('--out', required=True)
+    co = sub.add_parser('compare', help='the export beside tools/evogym_measure.py gaits\'s output')
+    co.add_argument('ours')
+    co.add_argument('evogym', help="tools/evogym_measure.py gaits's output")
+    co.add_argument('--fit', help="tools/evogym_measure.py fit's output: each body's fitness on EvoGym's env")
+    co.add_argument('--json', action='store_true', help='print the comparison as one JSON object last')
+    args = parser.parse_args(argv)
+    try:
+        if args.command == 'export':
+            export(args)
+            return 0
+        result = compare(*(json.loads(Path(f).read_text()) for f in (args.ours, args.evogym)),
+                         json.loads(Path(args.fit).read_text()) if args.fit else None)
+    except (ValueError, KeyError, OSError) as err:
+        sys.exit(f'evolved_in_evogym: {err}')
+    print_comparison(result)
+    if args.json:
+        print(json.dumps(result))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
