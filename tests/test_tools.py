@@ -117,6 +117,7 @@ def test_evolved_in_evogym_recovers_the_fitted_gait_and_refits_the_bags_fitness(
     assert [r['method'] for r in data['runs']] == ['pgde'] and len(data['gaits'][0]) == 2
     # the fitted gait replayed from reset(seed=0) scores the bag's fitness: the tasks do not draw from the seed
     assert data['ours'][0][0]['return'] == pytest.approx(data['runs'][0]['fitness'])
+    assert np.isfinite(data['repeat_fitness'][0]) and data['repeat_fitness'][0] != data['runs'][0]['fitness']
 
 
 def test_evolved_in_evogym_compares_per_body_and_method_and_checks_the_evogym_sides_gaits():
@@ -128,16 +129,19 @@ def test_evolved_in_evogym_compares_per_body_and_method_and_checks_the_evogym_si
     ours = {'task': 'Walker-v0', 'bodies': [b.tolist() for b in bodies], 'gaits': [g.tolist() for g in gaits],
             'runs': [{'method': m, 'seed': s, 'fitness': f} for m, s, f in
                      [('ga', 0, 1.0), ('ga', 1, 2.0), ('pgde', 0, 3.0), ('pgde', 1, 4.0)]],
-            'ours': [[{'return': f}, {'return': -f}] for f in (1.0, 2.0, 3.0, 4.0)]}
+            'ours': [[{'return': f}, {'return': -f}] for f in (1.0, 2.0, 3.0, 4.0)],
+            'repeat_fitness': [1.5, 1.0, 3.0, 4.5]}
     evogym = {'task': 'Walker-v0', 'first_actions': [evogym_measure.first_actions(b, g) for b, g in zip(bodies, gaits)],
               'results': [[{'return': f / 2}, {'return': f}] for f in (1.0, 2.0, 3.0, 4.0)]}
     fit = {'task': 'Walker-v0', 'runs': ours['runs'], 'results': [{'fitness': f} for f in (2.0, 1.0, 4.0, 3.0)]}
     result = evolved.compare(ours, evogym, fit)
     assert result['rho_fitted'] == pytest.approx(1.0) and result['rho_random_best'] == pytest.approx(-1.0)
-    assert result['rho_fitness'] == pytest.approx(0.6)
-    assert result['per_method']['pgde'] == pytest.approx({'fitness': 3.5, 'fitness_evogym': 3.5, 'fitted_ours': 3.5,
+    assert result['rho_fitness'] == pytest.approx(0.6) and result['rho_fitness_repeat'] == pytest.approx(0.8)
+    assert result['per_method']['pgde'] == pytest.approx({'fitness': 3.5, 'fitness_repeat': 3.75, 'fitness_evogym': 3.5,
+                                                          'fitted_ours': 3.5,
                                                           'fitted_evogym': 1.75, 'random_ours': -3.5,
                                                           'random_evogym': 3.5, 'n': 2})
+    assert set(evolved.compare(ours, evogym, fit, leave_out=['ga'])['per_method']) == {'pgde'}
     with pytest.raises(ValueError, match='fit file'):
         evolved.compare(ours, evogym, dict(fit, runs=ours['runs'][:3]))
     evogym['first_actions'][2][1][0][0] += 0.1

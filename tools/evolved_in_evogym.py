@@ -13,7 +13,8 @@ fit is repeated with the run's own evaluation seed, and its fitness checked agai
     /tmp/evogym-venv/bin/python tools/evogym_measure.py fit evolved.json --out evolved-evogym-fit.json
     python tools/evolved_in_evogym.py compare evolved.json evolved-evogym.json --fit evolved-evogym-fit.json [--json]
 
-``compare`` prints per body the return in both simulators under the fitted gait and under the best of the
+``export`` also evaluates each body once more in ours at another seed: our evaluator's agreement with itself
+on these bodies is the yardstick for EvoGym's.  ``compare`` prints per body the return in both simulators under the fitted gait and under the best of the
 random gaits, and (``--fit``) the fitness our open-loop evaluator gives the body on EvoGym's env (the same
 fitter, seed and steps as the bench's evaluation: what the bench would have recorded in EvoGym); Spearman's
 rho over the bodies for each; and each method's mean of each.
@@ -64,9 +65,14 @@ def finished_runs(bench_out: Path, task: str):
         yield bag.parent.name, int(bag.stem[len('seed'):]), last.best, float(last.best_fitness), mode, int(steps)
 
 
+# A second evaluation of each body in ours, at another seed: how well our own evaluator agrees with itself on
+# these bodies, the yardstick for how well EvoGym's evaluation can agree with ours.
+REPEAT_SEED_OFFSET = 7_919
+
+
 def export(args) -> dict:
     random_gaits = np.random.default_rng(args.seed).random((args.random_gaits, 4))
-    runs, bodies, gaits, ours = [], [], [], []
+    runs, bodies, gaits, ours, repeats = [], [], [], [], []
     for method, seed, best, fitness, mode, steps in finished_runs(Path(args.bench_out), args.task):
         if mode != 'open_loop':
             raise ValueError(f'{method} seed {seed} was evaluated by {mode}, not open_loop')
@@ -75,6 +81,8 @@ def export(args) -> dict:
         if outcome.fitness != fitness:
             raise ValueError(f'{method} seed {seed}: the fit gives {outcome.fitness}, the bag says {fitness}')
         own = np.vstack([gait_numbers(body, outcome.controller), random_gaits])
+        repeats.append(evaluate_body(body, task=task_id(args.task), mode=mode, steps=steps,
+                                     seed=best.seed + REPEAT_SEED_OFFSET).fitness)
         runs.append({'method': method, 'seed': seed, 'fitness': fitness, 'eval_seed': int(best.seed),
                      'mode': mode, 'steps': steps})
         bodies.append(body.tolist())
@@ -85,17 +93,18 @@ def export(args) -> dict:
     if not runs:
         raise ValueError(f'no finished run of {args.task} under {args.bench_out}')
     data = {'task': args.task, 'bench': str(args.bench_out), 'random_gait_seed': args.seed, 'runs': runs,
-            'bodies': bodies, 'gaits': gaits, 'ours': ours,
+            'bodies': bodies, 'gaits': gaits, 'ours': ours, 'repeat_fitness': repeats,
             'note': "gaits[i][0] is the gait our evaluator fitted to body i, the rest random; ours: replayed "
-                    "from reset(seed=0), whole episodes"}
+                    "from reset(seed=0), whole episodes; repeat_fitness: our evaluation again at eval_seed + "
+                    f"{REPEAT_SEED_OFFSET}"}
     Path(args.out).write_text(json.dumps(data))
     return data
 
 
-def compare(ours: dict, evogym: dict, fitted_in_evogym: Optional[dict] = None) -> dict:
+def compare(ours: dict, evogym: dict, fitted_in_evogym: Optional[dict] = None, leave_out=()) -> dict:
     """Per body and per method, both simulators; with ``fitted_in_evogym`` (evogym_measure.py fit's output)
-    also the fitness our evaluator gives each body on EvoGym's env.  Raises ValueError when the files do not
-    belong together."""
+    also the fitness our evaluator gives each body on EvoGym's env; the runs of the methods in ``leave_out`` are
+    left out.  Raises ValueError when the files do not belong together."""
     if evogym['task'] != ours['task'] or len(evogym['results']) != len(ours['bodies']):
         raise ValueError('the EvoGym file is not of these bodies (task or count differ; was it finished?)')
     for body, own, actions in zip(ours['bodies'], ours['gaits'], evogym['first_actions']):
@@ -112,7 +121,9 @@ def compare(ours: dict, evogym: dict, fitted_in_evogym: Optional[dict] = None) -
                          random_ours=max(r['return'] for r in mine[1:]) if len(mine) > 1 else float('nan'),
                          random_evogym=max(r['return'] for r in theirs[1:]) if len(theirs) > 1 else float('nan'),
                          fitness_evogym=(fitted_in_evogym['results'][i]['fitness'] if fitted_in_evogym
-                                         else float('nan'))))
+                                         else float('nan')),
+                         fitness_repeat=ours['repeat_fitness'][i]))
+    rows = [r for r in rows if r['method'] not in leave_out]
 
     def rho(a, b):
         return float(spearmanr([r[a] for r in rows], [r[b] for r in rows])[0]) if len(rows) > 2 else float('nan')
@@ -123,25 +134,26 @@ def compare(ours: dict, evogym: dict, fitted_in_evogym: Optional[dict] = None) -
                   for m, rs in methods.items()}
     return {'task': ours['task'], 'bodies': rows, 'per_method': per_method,
             'rho_fitted': rho('fitted_ours', 'fitted_evogym'), 'rho_random_best': rho('random_ours', 'random_evogym'),
-            'rho_fitness': rho('fitness', 'fitness_evogym')}
+            'rho_fitness': rho('fitness', 'fitness_evogym'), 'rho_fitness_repeat': rho('fitness', 'fitness_repeat')}
 
 
-FIGURES = ('fitness', 'fitness_evogym', 'fitted_ours', 'fitted_evogym', 'random_ours', 'random_evogym')
+FIGURES = ('fitness', 'fitness_repeat', 'fitness_evogym', 'fitted_ours', 'fitted_evogym', 'random_ours', 'random_evogym')
 
 
 def print_comparison(result: dict) -> None:
     print(f"{result['task']}: each finished run's final best body; returns from reset(seed=0), whole episodes")
-    header = (f"{'fitness: ours':>13} {'EvoGym':>7} | {'fitted gait: ours':>17} {'EvoGym':>7} | "
+    header = (f"{'fitness: ours':>13} {'again':>6} {'EvoGym':>7} | {'fitted gait: ours':>17} {'EvoGym':>7} | "
               f"{'best random gait: ours':>22} {'EvoGym':>7}")
 
     def figures(r):
-        return (f"{r['fitness']:>13.3f} {r['fitness_evogym']:>7.3f} | {r['fitted_ours']:>17.3f} {r['fitted_evogym']:>7.3f} | "
+        return (f"{r['fitness']:>13.3f} {r['fitness_repeat']:>6.3f} {r['fitness_evogym']:>7.3f} | {r['fitted_ours']:>17.3f} {r['fitted_evogym']:>7.3f} | "
                 f"{r['random_ours']:>22.3f} {r['random_evogym']:>7.3f}")
     print(f"{'method':<18} {'seed':>4} {header}")
     for r in result['bodies']:
         print(f"{r['method']:<18} {r['seed']:>4} {figures(r)}")
     print(f"\nSpearman rho over the bodies, ours vs EvoGym: fitness (our evaluator on each) {result['rho_fitness']:.3f}, "
-          f"the gait fitted in ours {result['rho_fitted']:.3f}, the best random gait {result['rho_random_best']:.3f}")
+          f"the gait fitted in ours {result['rho_fitted']:.3f}, the best random gait {result['rho_random_best']:.3f}; "
+          f"ours vs ours at another evaluation seed ('again'): {result['rho_fitness_repeat']:.3f}")
     print(f"\n{'method (mean over seeds)':<20} {'n':>2} {header}")
     for m, s in sorted(result['per_method'].items(), key=lambda kv: -kv[1]['fitness']):
         print(f"{m:<20} {s['n']:>2} {figures(s)}")
@@ -160,6 +172,7 @@ def main(argv=None):
     co.add_argument('ours')
     co.add_argument('evogym', help="tools/evogym_measure.py gaits's output")
     co.add_argument('--fit', help="tools/evogym_measure.py fit's output: each body's fitness on EvoGym's env")
+    co.add_argument('--leave-out', nargs='+', default=(), metavar='METHOD', help="these methods' runs left out")
     co.add_argument('--json', action='store_true', help='print the comparison as one JSON object last')
     args = parser.parse_args(argv)
     try:
@@ -167,7 +180,7 @@ def main(argv=None):
             export(args)
             return 0
         result = compare(*(json.loads(Path(f).read_text()) for f in (args.ours, args.evogym)),
-                         json.loads(Path(args.fit).read_text()) if args.fit else None)
+                         json.loads(Path(args.fit).read_text()) if args.fit else None, args.leave_out)
     except (ValueError, KeyError, OSError) as err:
         sys.exit(f'evolved_in_evogym: {err}')
     print_comparison(result)
