@@ -302,7 +302,7 @@ def run_bench(preset: dict, specs: Sequence[RunSpec], out: Path, workers: int, w
     finished, infos = len(todo.done), []
     ctx = multiprocessing.get_context('spawn')
     with ctx.Pool(min(workers, len(jobs)), initializer=_leave_ctrl_c_to_the_bench) as pool:
-        for n, info in enumerate(pool.imap_unordered(run_one, jobs), start=1):
+        for info in pool.imap_unordered(run_one, jobs):
             infos.append(info)
             finished += 1
             left = [j for j in jobs if j['spec'] not in {i['spec'] for i in infos}]
