@@ -30,7 +30,7 @@ import numpy as np
 from scipy.stats import spearmanr
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))   # the sibling tool, also when loaded by path (tests)
-from open_loop_ceiling import replay  # noqa: E402
+from open_loop_ceiling import check_gaits, replay  # noqa: E402
 from pgde_evaluator.evaluation import evaluate_body
 from pgde_evaluator.open_loop import T_MAX, T_MIN, PeriodicGait
 from pgde_evolver.bag import read_run
@@ -108,10 +108,7 @@ def compare(ours: dict, evogym: dict, fitted_in_evogym: Optional[dict] = None, l
     if evogym['task'] != ours['task'] or len(evogym['results']) != len(ours['bodies']):
         raise ValueError('the EvoGym file is not of these bodies (task or count differ; was it finished?)')
     for body, own, actions in zip(ours['bodies'], ours['gaits'], evogym['first_actions']):
-        for z, first in zip(own, actions):
-            gait = PeriodicGait(np.array(body), np.array(z))
-            if not np.allclose([gait(None) for _ in first], first, atol=1e-5):
-                raise ValueError("the EvoGym side's gaits are not PeriodicGait's formula")
+        check_gaits(np.array(body), own, actions)
     if fitted_in_evogym is not None and (fitted_in_evogym['task'] != ours['task']
                                          or fitted_in_evogym['runs'] != ours['runs']):
         raise ValueError('the EvoGym fit file is not of these runs (task or runs differ; was it finished?)')

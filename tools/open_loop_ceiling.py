@@ -47,6 +47,16 @@ def replay(task, body, z):
     return {'return': total, 'x_max': env.x_max}
 
 
+def check_gaits(body, gaits, first_actions):
+    """Raises ValueError unless the EvoGym side drew our PeriodicGait for each gait (its first actions on
+    ``body``): evogym_measure.py keeps its own copy of the formula, since it runs where ours is not installed."""
+    for z, actions in zip(gaits, first_actions):
+        gait = PeriodicGait(body, np.asarray(z))
+        if not np.allclose([gait(None) for _ in actions], actions, atol=1e-5):
+            raise ValueError("the EvoGym side's gaits are not PeriodicGait's formula (evogym_measure.py and "
+                             'open_loop.py differ)')
+
+
 def summary(per_gait):
     best = max(per_gait, key=lambda r: r['return'])
     return {'best_return': best['return'], 'x_max_of_best': best['x_max'], 'x_max_any': max(r['x_max'] for r in per_gait)}
@@ -57,12 +67,7 @@ def compare(data, extra_gaits=0):
     ``extra_gaits`` the furthest x of that many more random gaits in ours.  Raises ValueError when the file's
     gaits are not PeriodicGait's formula."""
     gaits = np.array(data['gaits'])
-    speed_bot = np.array(data['bodies'][0])
-    for z, actions in zip(gaits, data['first_actions']):  # EvoGym's side must have drawn the gaits we replay
-        gait = PeriodicGait(speed_bot, z)
-        if not np.allclose([gait(None) for _ in actions], actions, atol=1e-5):
-            raise ValueError("the file's gaits are not PeriodicGait's formula (evogym_measure.py and open_loop.py "
-                             'differ)')
+    check_gaits(np.array(data['bodies'][0]), gaits, data['first_actions'])
     extra = np.random.default_rng(1).random((extra_gaits, 4))
     rows = []
     for i, (body, evogym) in enumerate(zip(data['bodies'], data['results'])):
