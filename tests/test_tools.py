@@ -134,11 +134,12 @@ def test_evolved_in_evogym_compares_per_body_and_method_and_checks_the_evogym_si
     evogym = {'task': 'Walker-v0', 'first_actions': [evogym_measure.first_actions(b, g) for b, g in zip(bodies, gaits)],
               'results': [[{'return': f / 2}, {'return': f}] for f in (1.0, 2.0, 3.0, 4.0)]}
     fit = {'task': 'Walker-v0', 'runs': ours['runs'], 'results': [{'fitness': f} for f in (2.0, 1.0, 4.0, 3.0)]}
-    result = evolved.compare(ours, evogym, fit)
+    result = evolved.compare(ours, evogym, fit, evogym_fits_ours=[2.5, 3.0, 2.0, 1.0])
     assert result['rho_fitted'] == pytest.approx(1.0) and result['rho_random_best'] == pytest.approx(-1.0)
     assert result['rho_fitness'] == pytest.approx(0.6) and result['rho_fitness_repeat'] == pytest.approx(0.8)
+    assert result['rho_evogym_fit'] == pytest.approx(-0.8)
     assert result['per_method']['pgde'] == pytest.approx({'fitness': 3.5, 'fitness_repeat': 3.75, 'fitness_evogym': 3.5,
-                                                          'fitted_ours': 3.5,
+                                                          'evogym_fit_ours': 1.5, 'fitted_ours': 3.5,
                                                           'fitted_evogym': 1.75, 'random_ours': -3.5,
                                                           'random_evogym': 3.5, 'n': 2})
     assert set(evolved.compare(ours, evogym, fit, leave_out=['ga'])['per_method']) == {'pgde'}
@@ -170,5 +171,10 @@ def test_evogym_measure_fit_runs_our_open_loop_evaluator_unchanged(tmp_path, mon
                                    'runs': [{'method': 'ga', 'seed': 0, 'fitness': 0.0, 'eval_seed': 5,
                                              'mode': 'open_loop', 'steps': 900}]}))
     evogym_measure.main(['fit', str(request), '--out', str(tmp_path / 'fit.json')])
-    fitted = json.loads((tmp_path / 'fit.json').read_text())['results'][0]['fitness']
-    assert fitted == evaluate_body(body, 'pgde/Walker-v0', 'open_loop', steps=900, seed=5).fitness
+    result = json.loads((tmp_path / 'fit.json').read_text())
+    assert result['results'][0]['fitness'] == evaluate_body(body, 'pgde/Walker-v0', 'open_loop', steps=900,
+                                                            seed=5).fitness
+    # the gait it recorded is the fitted one: played in ours (here the same env) it scores that fitness again
+    evolved = load_tool('evolved_in_evogym')
+    replayed = evolved.evogym_fits_in_ours({'task': 'Walker-v0', 'bodies': [body.tolist()]}, result)
+    assert replayed == [pytest.approx(result['results'][0]['fitness'])]

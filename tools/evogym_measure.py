@@ -209,8 +209,11 @@ def fit(args):
         if run['mode'] != 'open_loop':
             sys.exit(f"{run['method']} seed {run['seed']}: evaluated by {run['mode']}; only open_loop is replayed")
         clock = episodes.SimClock()
-        fitness, _ = open_loop.fit_and_evaluate(np.array(body), request['task'], run['steps'], run['eval_seed'], clock)
-        results.append({'fitness': float(fitness), 'env_steps': clock.steps})
+        fitness, gait = open_loop.fit_and_evaluate(np.array(body), request['task'], run['steps'], run['eval_seed'],
+                                                   clock)
+        # the gait it fitted, so that ours can play it: is a lower fitness here the physics or the search?
+        results.append({'fitness': float(fitness), 'env_steps': clock.steps, 'period': float(gait.period),
+                        'phase': gait.phase.tolist()})
         Path(args.out).write_text(json.dumps({
             'task': request['task'], 'request': Path(args.file).name, 'runs': request['runs'][:n],
             'protocol': "pgde_evaluator.open_loop.fit_and_evaluate on EvoGym's env, each run's eval_seed and steps",

@@ -16,15 +16,17 @@ fit is repeated with the run's own evaluation seed, and its fitness checked agai
 ``export`` also evaluates each body once more in ours at another seed: our evaluator's agreement with itself
 on these bodies is the yardstick for EvoGym's.  ``compare`` prints per body the return in both simulators under the fitted gait and under the best of the
 random gaits, and (``--fit``) the fitness our open-loop evaluator gives the body on EvoGym's env (the same
-fitter, seed and steps as the bench's evaluation: what the bench would have recorded in EvoGym); Spearman's
-rho over the bodies for each; and each method's mean of each.
+fitter, seed and steps as the bench's evaluation: what the bench would have recorded in EvoGym) with the
+return in ours of the gait that fit chose (compare plays it, a few seconds); Spearman's rho over the bodies
+for each; and each method's mean of each.
 """
 
 import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Optional
+from types import SimpleNamespace
+from typing import List, Optional
 
 import numpy as np
 from scipy.stats import spearmanr
@@ -101,9 +103,23 @@ def export(args) -> dict:
     return data
 
 
-def compare(ours: dict, evogym: dict, fitted_in_evogym: Optional[dict] = None, leave_out=()) -> dict:
+def evogym_fits_in_ours(ours: dict, fitted_in_evogym: dict) -> List[float]:
+    """The return in ours of the gait that the fit on EvoGym's env chose for each body (evogym_measure.py fit
+    records it): beside that fit's fitness, whether EvoGym scores a body lower for its physics (the same gait
+    goes farther here) or for its search (the gait it found is worse here too)."""
+    returns = []
+    for body, result in zip(ours['bodies'], fitted_in_evogym['results']):
+        body = np.array(body)
+        gait = SimpleNamespace(period=result['period'], phase=np.array(result['phase']))
+        returns.append(replay(ours['task'], body, gait_numbers(body, gait))['return'])
+    return returns
+
+
+def compare(ours: dict, evogym: dict, fitted_in_evogym: Optional[dict] = None, leave_out=(),
+            evogym_fits_ours: Optional[List[float]] = None) -> dict:
     """Per body and per method, both simulators; with ``fitted_in_evogym`` (evogym_measure.py fit's output)
-    also the fitness our evaluator gives each body on EvoGym's env; the runs of the methods in ``leave_out`` are
+    also the fitness our evaluator gives each body on EvoGym's env, and (``evogym_fits_ours``, see
+    evogym_fits_in_ours) the return of that fit's gait in ours; the runs of the methods in ``leave_out`` are
     left out.  Raises ValueError when the files do not belong together."""
     if evogym['task'] != ours['task'] or len(evogym['results']) != len(ours['bodies']):
         raise ValueError('the EvoGym file is not of these bodies (task or count differ; was it finished?)')
@@ -119,7 +135,8 @@ def compare(ours: dict, evogym: dict, fitted_in_evogym: Optional[dict] = None, l
                          random_evogym=max(r['return'] for r in theirs[1:]) if len(theirs) > 1 else float('nan'),
                          fitness_evogym=(fitted_in_evogym['results'][i]['fitness'] if fitted_in_evogym
                                          else float('nan')),
-                         fitness_repeat=ours['repeat_fitness'][i]))
+                         fitness_repeat=ours['repeat_fitness'][i],
+                         evogym_fit_ours=evogym_fits_ours[i] if evogym_fits_ours else float('nan')))
     rows = [r for r in rows if r['method'] not in leave_out]
 
     def rho(a, b):
@@ -131,25 +148,29 @@ def compare(ours: dict, evogym: dict, fitted_in_evogym: Optional[dict] = None, l
                   for m, rs in methods.items()}
     return {'task': ours['task'], 'bodies': rows, 'per_method': per_method,
             'rho_fitted': rho('fitted_ours', 'fitted_evogym'), 'rho_random_best': rho('random_ours', 'random_evogym'),
-            'rho_fitness': rho('fitness', 'fitness_evogym'), 'rho_fitness_repeat': rho('fitness', 'fitness_repeat')}
+            'rho_fitness': rho('fitness', 'fitness_evogym'), 'rho_fitness_repeat': rho('fitness', 'fitness_repeat'),
+            'rho_evogym_fit': rho('evogym_fit_ours', 'fitness_evogym')}
 
 
-FIGURES = ('fitness', 'fitness_repeat', 'fitness_evogym', 'fitted_ours', 'fitted_evogym', 'random_ours', 'random_evogym')
+FIGURES = ('fitness', 'fitness_repeat', 'fitness_evogym', 'evogym_fit_ours', 'fitted_ours', 'fitted_evogym',
+           'random_ours', 'random_evogym')
 
 
 def print_comparison(result: dict) -> None:
     print(f"{result['task']}: each finished run's final best body; returns from reset(seed=0), whole episodes")
     header = (f"{'fitness: ours':>13} {'again':>6} {'EvoGym':>7} | {'fitted gait: ours':>17} {'EvoGym':>7} | "
-              f"{'best random gait: ours':>22} {'EvoGym':>7}")
+              f"{'EvoGym-fitted gait: ours':>24} | {'best random gait: ours':>22} {'EvoGym':>7}")
 
     def figures(r):
-        return (f"{r['fitness']:>13.3f} {r['fitness_repeat']:>6.3f} {r['fitness_evogym']:>7.3f} | {r['fitted_ours']:>17.3f} {r['fitted_evogym']:>7.3f} | "
+        return (f"{r['fitness']:>13.3f} {r['fitness_repeat']:>6.3f} {r['fitness_evogym']:>7.3f} | "
+                f"{r['fitted_ours']:>17.3f} {r['fitted_evogym']:>7.3f} | {r['evogym_fit_ours']:>24.3f} | "
                 f"{r['random_ours']:>22.3f} {r['random_evogym']:>7.3f}")
     print(f"{'method':<18} {'seed':>4} {header}")
     for r in result['bodies']:
         print(f"{r['method']:<18} {r['seed']:>4} {figures(r)}")
     print(f"\nSpearman rho over the bodies, ours vs EvoGym: fitness (our evaluator on each) {result['rho_fitness']:.3f}, "
           f"the gait fitted in ours {result['rho_fitted']:.3f}, the best random gait {result['rho_random_best']:.3f}; "
+          f"the gait fitted in EvoGym {result['rho_evogym_fit']:.3f}; "
           f"ours vs ours at another evaluation seed ('again'): {result['rho_fitness_repeat']:.3f}")
     print(f"\n{'method (mean over seeds)':<20} {'n':>2} {header}")
     for m, s in sorted(result['per_method'].items(), key=lambda kv: -kv[1]['fitness']):
@@ -168,7 +189,8 @@ def main(argv=None):
     co = sub.add_parser('compare', help='the export beside tools/evogym_measure.py gaits\'s output')
     co.add_argument('ours')
     co.add_argument('evogym', help="tools/evogym_measure.py gaits's output")
-    co.add_argument('--fit', help="tools/evogym_measure.py fit's output: each body's fitness on EvoGym's env")
+    co.add_argument('--fit', help="tools/evogym_measure.py fit's output: each body's fitness on EvoGym's env "
+                                  "(and the gait it fitted, which compare plays in ours)")
     co.add_argument('--leave-out', nargs='+', default=(), metavar='METHOD', help="these methods' runs left out")
     co.add_argument('--json', action='store_true', help='print the comparison as one JSON object last')
     args = parser.parse_args(argv)
@@ -176,8 +198,10 @@ def main(argv=None):
         if args.command == 'export':
             export(args)
             return 0
-        result = compare(*(json.loads(Path(f).read_text()) for f in (args.ours, args.evogym)),
-                         json.loads(Path(args.fit).read_text()) if args.fit else None, args.leave_out)
+        ours, evogym = (json.loads(Path(f).read_text()) for f in (args.ours, args.evogym))
+        fit = json.loads(Path(args.fit).read_text()) if args.fit else None
+        fits_ours = evogym_fits_in_ours(ours, fit) if fit and 'period' in fit['results'][0] else None
+        result = compare(ours, evogym, fit, args.leave_out, fits_ours)
     except (ValueError, KeyError, OSError) as err:
         sys.exit(f'evolved_in_evogym: {err}')
     print_comparison(result)
