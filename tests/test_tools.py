@@ -142,6 +142,11 @@ def test_evolved_in_evogym_compares_per_body_and_method_and_checks_the_evogym_si
                                                           'evogym_fit_ours': 1.5, 'fitted_ours': 3.5,
                                                           'fitted_evogym': 1.75, 'random_ours': -3.5,
                                                           'random_evogym': 3.5, 'n': 2})
+    # every body in one period bin of the gait fitted in ours; the fit file records no gait, so none in EvoGym's
+    cells = [c for c in result['by_period'] if c['gait'] == 'fitted in ours' and c['n']]
+    assert sum(c['n'] for c in cells) == 4
+    assert sum(c['n'] * c['ours'] for c in cells) == pytest.approx(1.0 + 2.0 + 3.0 + 4.0)
+    assert sum(c['n'] for c in result['by_period'] if c['gait'] == 'fitted in EvoGym') == 0
     assert set(evolved.compare(ours, evogym, fit, leave_out=['ga'])['per_method']) == {'pgde'}
     with pytest.raises(ValueError, match='fit file'):
         evolved.compare(ours, evogym, dict(fit, runs=ours['runs'][:3]))

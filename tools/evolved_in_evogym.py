@@ -136,7 +136,10 @@ def compare(ours: dict, evogym: dict, fitted_in_evogym: Optional[dict] = None, l
                          fitness_evogym=(fitted_in_evogym['results'][i]['fitness'] if fitted_in_evogym
                                          else float('nan')),
                          fitness_repeat=ours['repeat_fitness'][i],
-                         evogym_fit_ours=evogym_fits_ours[i] if evogym_fits_ours else float('nan')))
+                         evogym_fit_ours=evogym_fits_ours[i] if evogym_fits_ours else float('nan'),
+                         fitted_period=float(T_MIN * (T_MAX / T_MIN) ** ours['gaits'][i][0][0]),
+                         evogym_fit_period=(fitted_in_evogym['results'][i].get('period', float('nan'))
+                                            if fitted_in_evogym else float('nan'))))
     rows = [r for r in rows if r['method'] not in leave_out]
 
     def rho(a, b):
@@ -146,10 +149,30 @@ def compare(ours: dict, evogym: dict, fitted_in_evogym: Optional[dict] = None, l
         methods.setdefault(r['method'], []).append(r)
     per_method = {m: {k: float(np.mean([r[k] for r in rs])) for k in FIGURES} | {'n': len(rs)}
                   for m, rs in methods.items()}
-    return {'task': ours['task'], 'bodies': rows, 'per_method': per_method,
+    return {'task': ours['task'], 'bodies': rows, 'per_method': per_method, 'by_period': by_period(rows),
             'rho_fitted': rho('fitted_ours', 'fitted_evogym'), 'rho_random_best': rho('random_ours', 'random_evogym'),
             'rho_fitness': rho('fitness', 'fitness_evogym'), 'rho_fitness_repeat': rho('fitness', 'fitness_repeat'),
             'rho_evogym_fit': rho('evogym_fit_ours', 'fitness_evogym')}
+
+
+# Bins of a fitted gait's period in env steps: the evaluator's fits end mostly below 12 steps, the
+# reference's shortest gait period (colwave12), where our simulator was never compared with EvoGym's.
+PERIOD_BINS = (T_MIN, 8.0, 10.0, 14.0, T_MAX)
+# (name, period, return in ours, return in EvoGym) of the two fitted gaits each body has
+FITTED_GAITS = (('fitted in ours', 'fitted_period', 'fitted_ours', 'fitted_evogym'),
+                ('fitted in EvoGym', 'evogym_fit_period', 'evogym_fit_ours', 'fitness_evogym'))
+
+
+def by_period(rows) -> list:
+    """Per fitted gait and bin of its period: how many bodies, and their mean return in each simulator."""
+    table = []
+    for name, period, in_ours, in_evogym in FITTED_GAITS:
+        for lo, hi in zip(PERIOD_BINS[:-1], PERIOD_BINS[1:]):
+            cell = [r for r in rows if lo <= r[period] < hi or (hi == T_MAX and r[period] == hi)]
+            table.append({'gait': name, 'period_from': lo, 'period_to': hi, 'n': len(cell),
+                          'ours': float(np.mean([r[in_ours] for r in cell])) if cell else float('nan'),
+                          'evogym': float(np.mean([r[in_evogym] for r in cell])) if cell else float('nan')})
+    return table
 
 
 FIGURES = ('fitness', 'fitness_repeat', 'fitness_evogym', 'evogym_fit_ours', 'fitted_ours', 'fitted_evogym',
@@ -175,6 +198,10 @@ def print_comparison(result: dict) -> None:
     print(f"\n{'method (mean over seeds)':<20} {'n':>2} {header}")
     for m, s in sorted(result['per_method'].items(), key=lambda kv: -kv[1]['fitness']):
         print(f"{m:<20} {s['n']:>2} {figures(s)}")
+    print(f"\n{'by the period of the fitted gait (env steps)':<44} {'n':>3} {'ours':>6} {'EvoGym':>7} {'ours - EvoGym':>14}")
+    for c in result['by_period']:
+        print(f"{c['gait']:<20} {c['period_from']:>6.0f} <= period < {c['period_to']:<5.0f} {c['n']:>3} {c['ours']:>6.2f} "
+              f"{c['evogym']:>7.2f} {c['ours'] - c['evogym']:>+14.2f}")
 
 
 def main(argv=None):
