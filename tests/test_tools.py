@@ -40,8 +40,20 @@ def test_fidelity_ceiling_scores_each_pair_on_its_own_bodies(tmp_path):
         assert rows[pair]['rho_dx'] == pytest.approx(1.0) and rows[pair]['end_agreement'] == 1.0
     ours, evo = fidelity.replay_pairs(['Walker-v0'], lambda n: [3, 7, 11])
     assert rows['ours~evogym']['rho_dx'] == pytest.approx(fidelity.score(ours, evo)['rho_dx'])
-    for figure in ('rho_dx', 'scale', 'end_agreement'):
+    for figure in ('rho_dx', 'scale', 'end_agreement', 'scale_by_gait'):
         assert rows['ours~evogym (perturbed)'][figure] == rows['ours~evogym'][figure]
+    # per moving gait: 1 where a simulator meets itself; the mean over gaits of |dx| is the overall scale's
+    assert set(rows['ours~ours']['scale_by_gait']) == {g['name'] for g in fidelity.load_reference()['gaits']
+                                                       if g['period'] is not None}
+    assert all(v == pytest.approx(1.0) for v in rows['ours~ours']['scale_by_gait'].values())
+    assert rows['ours~ours']['scale_top_decile'] == pytest.approx(1.0)
+    # on the tenth of the pairs that the first moves farthest: of 2 bodies x 5 moving gaits, the one pair
+    from types import SimpleNamespace as Ep
+    gaits = fidelity.load_reference()['gaits']
+    moving = [j for j, g in enumerate(gaits) if g['period'] is not None]
+    first = {0: [Ep(dx=float(j)) for j in range(len(gaits))], 1: [Ep(dx=-0.5 * j) for j in range(len(gaits))]}
+    second = {k: [Ep(dx=2.0) for _ in gaits] for k in first}
+    assert ceiling.scale_where_first_is_generous(first, second, gaits) == pytest.approx(max(moving) / 2.0)
     assert result['parts']['calibration']['evogym~evogym']['n_bodies'] == 1
 
 

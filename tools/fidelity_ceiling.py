@@ -14,6 +14,10 @@ part (calibration, validation: fidelity.split) this prints fidelity.score's figu
 * ``ours~evogym``: the ordinary comparison (bench_fidelity's figures);
 * ``ours~evogym (perturbed)``: both perturbed, a second sample of the ordinary comparison.
 
+Besides fidelity.score's figures: ``scale_top_decile``, the scale on the tenth of the pairs that the first
+of the pair moves farthest (selection on one simulator, as evolution selects in ours), and per moving gait
+its scale (``scale_by_gait``).
+
 Run it in the project's environment (``source pgde_ws/install/setup.bash``).
 """
 
@@ -23,9 +27,11 @@ import multiprocessing
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from pgde_evaluator import fidelity
 
-FIGURES = ('rho_dx', 'rho_best_gait', 'scale', 'end_agreement')
+FIGURES = ('rho_dx', 'rho_best_gait', 'scale', 'scale_top_decile', 'end_agreement')
 
 
 def perturbed_gaits(data: dict) -> list:
@@ -34,6 +40,24 @@ def perturbed_gaits(data: dict) -> list:
     gaits = fidelity.load_reference()['gaits']
     return [g if g['period'] is None else dict(g, amplitude=data['amplitude'], period=g['period'] * data['period_scale'])
             for g in gaits]
+
+
+def scale_by_gait(ours: dict, evo: dict, gaits: list) -> dict:
+    """{gait name: mean |dx| in ``ours`` over mean |dx| in ``evo``} for each moving gait of ``gaits``, over the
+    bodies both hold: whether the disagreement depends on the gait's period."""
+    keys = sorted(ours)
+    return {g['name']: float(np.mean([abs(ours[k][j].dx) for k in keys]) / np.mean([abs(evo[k][j].dx) for k in keys]))
+            for j, g in enumerate(gaits) if g['period'] is not None}
+
+
+def scale_where_first_is_generous(first: dict, second: dict, gaits: list, share: float = 0.1) -> float:
+    """mean |dx| in ``first`` over mean |dx| in ``second`` on the ``share`` of (body, moving gait) pairs that
+    ``first`` moves farthest: what selection on ``first`` sees of the second, as evolution selects in ours."""
+    moving = [j for j, g in enumerate(gaits) if g['period'] is not None]
+    a = np.array([abs(first[k][j].dx) for k in sorted(first) for j in moving])
+    b = np.array([abs(second[k][j].dx) for k in sorted(first) for j in moving])
+    top = np.argsort(-a, kind='stable')[:max(1, round(share * a.size))]
+    return float(a[top].mean() / b[top].mean())
 
 
 def compare(path: Path, pool) -> dict:
@@ -53,8 +77,12 @@ def compare(path: Path, pool) -> dict:
         keys = sorted(set(members.tolist()) & set(indices))
         if not keys:
             continue
-        out[part] = {name: fidelity.score({k: a[k] for k in keys}, {k: b[k] for k in keys})
-                     for name, (a, b) in pairs.items()}
+        gaits = fidelity.load_reference()['gaits']
+        out[part] = {}
+        for name, (a, b) in pairs.items():
+            a, b = {k: a[k] for k in keys}, {k: b[k] for k in keys}
+            out[part][name] = dict(fidelity.score(a, b), scale_by_gait=scale_by_gait(a, b, gaits),
+                                   scale_top_decile=scale_where_first_is_generous(a, b, gaits))
     return {'task': task, 'amplitude': data['amplitude'], 'period_scale': data['period_scale'], 'parts': out}
 
 
@@ -71,11 +99,17 @@ def main(argv=None) -> int:
             results.append(result)
             print(f'\n{result["task"]}: gait amplitude {result["amplitude"]} (reference 0.5), '
                   f'periods x {result["period_scale"]}')
-            print(f'{"part":12s} {"pair":25s}' + ''.join(f'{f:>15s}' for f in FIGURES) + f'{"ends a/b":>10s}')
+            print(f'{"part":12s} {"pair":25s}' + ''.join(f'{f:>17s}' for f in FIGURES) + f'{"ends a/b":>10s}')
             for part, rows in result['parts'].items():
                 for name, row in rows.items():
-                    print(f'{part:12s} {name:25s}' + ''.join(f'{row[f]:15.3f}' for f in FIGURES)
+                    print(f'{part:12s} {name:25s}' + ''.join(f'{row[f]:17.3f}' for f in FIGURES)
                           + f'{row["ends_ours"]:>5d}/{row["ends_evogym"]:<4d}', flush=True)
+            periods = {g['name']: g['period'] for g in perturbed_gaits(json.loads(path.read_text()))}
+            print('scale per gait (mean |dx| over mean |dx|; in brackets the period in env steps, perturbed):')
+            for part, rows in result['parts'].items():
+                for name, row in rows.items():
+                    print(f'{part:12s} {name:25s}' + ''.join(f'  {g} ({periods[g]:g}) {v:.3f}'
+                                                             for g, v in row['scale_by_gait'].items()))
     if args.json:
         args.json.write_text(json.dumps(results, indent=1))
     return 0
