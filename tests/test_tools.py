@@ -42,7 +42,7 @@ def test_fidelity_ceiling_scores_each_pair_on_its_own_bodies(tmp_path):
     assert rows['ours~evogym']['rho_dx'] == pytest.approx(fidelity.score(ours, evo)['rho_dx'])
     for figure in ('rho_dx', 'scale', 'end_agreement', 'scale_by_gait'):
         assert rows['ours~evogym (perturbed)'][figure] == rows['ours~evogym'][figure]
-    # per moving gait: 1 where a simulator meets itself; the mean over gaits of |dx| is the overall scale's
+    # per moving gait, and on the pairs it moves farthest: 1 where a simulator meets itself
     assert set(rows['ours~ours']['scale_by_gait']) == {g['name'] for g in fidelity.load_reference()['gaits']
                                                        if g['period'] is not None}
     assert all(v == pytest.approx(1.0) for v in rows['ours~ours']['scale_by_gait'].values())

@@ -18,7 +18,7 @@ on these bodies is the yardstick for EvoGym's.  ``compare`` prints per body the 
 random gaits, and (``--fit``) the fitness our open-loop evaluator gives the body on EvoGym's env (the same
 fitter, seed and steps as the bench's evaluation: what the bench would have recorded in EvoGym) with the
 return in ours of the gait that fit chose (compare plays it, a few seconds); Spearman's rho over the bodies
-for each; and each method's mean of each.
+for each; each method's mean of each; and both fitted gaits' returns by the gait's period.
 """
 
 import argparse
@@ -155,8 +155,8 @@ def compare(ours: dict, evogym: dict, fitted_in_evogym: Optional[dict] = None, l
             'rho_evogym_fit': rho('evogym_fit_ours', 'fitness_evogym')}
 
 
-# Bins of a fitted gait's period in env steps: the evaluator's fits end mostly below 12 steps, the
-# reference's shortest gait period (colwave12), where our simulator was never compared with EvoGym's.
+# Bins of a fitted gait's period in env steps: the evaluator's fits end mostly below 12 steps, the calibration
+# reference's shortest gait period (colwave12; docs/results/calibration/short-periods/ measures shorter ones).
 PERIOD_BINS = (T_MIN, 8.0, 10.0, 14.0, T_MAX)
 # (name, period, return in ours, return in EvoGym) of the two fitted gaits each body has
 FITTED_GAITS = (('fitted in ours', 'fitted_period', 'fitted_ours', 'fitted_evogym'),
