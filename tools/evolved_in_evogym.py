@@ -137,7 +137,8 @@ def compare(ours: dict, evogym: dict, fitted_in_evogym: Optional[dict] = None, l
                                          else float('nan')),
                          fitness_repeat=ours['repeat_fitness'][i],
                          evogym_fit_ours=evogym_fits_ours[i] if evogym_fits_ours else float('nan'),
-                         fitted_period=float(T_MIN * (T_MAX / T_MIN) ** ours['gaits'][i][0][0]),
+                         fitted_period=float(PeriodicGait(np.array(ours['bodies'][i]),
+                                                          np.asarray(ours['gaits'][i][0])).period),
                          evogym_fit_period=(fitted_in_evogym['results'][i].get('period', float('nan'))
                                             if fitted_in_evogym else float('nan'))))
     rows = [r for r in rows if r['method'] not in leave_out]

@@ -42,20 +42,24 @@ def perturbed_gaits(data: dict) -> list:
             for g in gaits]
 
 
+def moving_abs_dx(episodes: dict, gaits: list) -> np.ndarray:
+    """|dx| of each body (rows, in key order) under each moving gait of ``gaits`` (columns)."""
+    moving = [j for j, g in enumerate(gaits) if g['period'] is not None]
+    return np.array([[abs(episodes[k][j].dx) for j in moving] for k in sorted(episodes)])
+
+
 def scale_by_gait(ours: dict, evo: dict, gaits: list) -> dict:
     """{gait name: mean |dx| in ``ours`` over mean |dx| in ``evo``} for each moving gait of ``gaits``, over the
     bodies both hold: whether the disagreement depends on the gait's period."""
-    keys = sorted(ours)
-    return {g['name']: float(np.mean([abs(ours[k][j].dx) for k in keys]) / np.mean([abs(evo[k][j].dx) for k in keys]))
-            for j, g in enumerate(gaits) if g['period'] is not None}
+    a, b = moving_abs_dx(ours, gaits), moving_abs_dx(evo, gaits)
+    names = [g['name'] for g in gaits if g['period'] is not None]
+    return {name: float(np.mean(a[:, j]) / np.mean(b[:, j])) for j, name in enumerate(names)}
 
 
 def scale_where_first_is_generous(first: dict, second: dict, gaits: list, share: float = 0.1) -> float:
     """mean |dx| in ``first`` over mean |dx| in ``second`` on the ``share`` of (body, moving gait) pairs that
     ``first`` moves farthest: what selection on ``first`` sees of the second, as evolution selects in ours."""
-    moving = [j for j, g in enumerate(gaits) if g['period'] is not None]
-    a = np.array([abs(first[k][j].dx) for k in sorted(first) for j in moving])
-    b = np.array([abs(second[k][j].dx) for k in sorted(first) for j in moving])
+    a, b = moving_abs_dx(first, gaits).ravel(), moving_abs_dx(second, gaits).ravel()
     top = np.argsort(-a, kind='stable')[:max(1, round(share * a.size))]
     return float(a[top].mean() / b[top].mean())
 
@@ -69,7 +73,8 @@ def compare(path: Path, pool) -> dict:
     evo = fidelity.reference_episodes(task, indices)
     evo_p = {i: [fidelity.Episode.from_reference(e) for e in gaits] for i, gaits in zip(indices, data['results'])}
     ours = fidelity.replay_task(task, indices, pool=pool)
-    ours_p = fidelity.replay_task(task, indices, pool=pool, gaits=perturbed_gaits(data))
+    gaits, gaits_p = fidelity.load_reference()['gaits'], perturbed_gaits(data)
+    ours_p = fidelity.replay_task(task, indices, pool=pool, gaits=gaits_p)
     pairs = {'evogym~evogym': (evo_p, evo), 'ours~ours': (ours_p, ours), 'ours~evogym': (ours, evo),
              'ours~evogym (perturbed)': (ours_p, evo_p)}
     out = {}
@@ -77,13 +82,13 @@ def compare(path: Path, pool) -> dict:
         keys = sorted(set(members.tolist()) & set(indices))
         if not keys:
             continue
-        gaits = fidelity.load_reference()['gaits']
         out[part] = {}
         for name, (a, b) in pairs.items():
             a, b = {k: a[k] for k in keys}, {k: b[k] for k in keys}
             out[part][name] = dict(fidelity.score(a, b), scale_by_gait=scale_by_gait(a, b, gaits),
                                    scale_top_decile=scale_where_first_is_generous(a, b, gaits))
-    return {'task': task, 'amplitude': data['amplitude'], 'period_scale': data['period_scale'], 'parts': out}
+    return {'task': task, 'amplitude': data['amplitude'], 'period_scale': data['period_scale'],
+            'periods': {g['name']: g['period'] for g in gaits_p}, 'parts': out}
 
 
 def main(argv=None) -> int:
@@ -104,11 +109,10 @@ def main(argv=None) -> int:
                 for name, row in rows.items():
                     print(f'{part:12s} {name:25s}' + ''.join(f'{row[f]:17.3f}' for f in FIGURES)
                           + f'{row["ends_ours"]:>5d}/{row["ends_evogym"]:<4d}', flush=True)
-            periods = {g['name']: g['period'] for g in perturbed_gaits(json.loads(path.read_text()))}
             print('scale per gait (mean |dx| over mean |dx|; in brackets the period in env steps, perturbed):')
             for part, rows in result['parts'].items():
                 for name, row in rows.items():
-                    print(f'{part:12s} {name:25s}' + ''.join(f'  {g} ({periods[g]:g}) {v:.3f}'
+                    print(f'{part:12s} {name:25s}' + ''.join(f'  {g} ({result["periods"][g]:g}) {v:.3f}'
                                                              for g, v in row['scale_by_gait'].items()))
     if args.json:
         args.json.write_text(json.dumps(results, indent=1))
