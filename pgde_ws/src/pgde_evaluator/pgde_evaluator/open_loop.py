@@ -30,11 +30,14 @@ distribution, not by drawing more at random.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from pgde_core import ACTUATORS, V_ACT
 
 from .episodes import make_env, rollout, seed32
+from .sim import libm
 
 A_MID, A_AMP = 1.1, 0.5           # the whole action box [0.6, 1.6]
 T_MIN, T_MAX = 6.0, 120.0         # gait period range in env steps (0.018-0.36 s of EvoGym time), log-uniform
@@ -61,7 +64,7 @@ class PeriodicGait:
         self.t = 0
 
     def __call__(self, obs):
-        a = A_MID + A_AMP * np.sin(2 * np.pi * self.t / self.period + self.phase)
+        a = A_MID + A_AMP * libm(math.sin, 2 * np.pi * self.t / self.period + self.phase)
         self.t += 1
         return a.astype(np.float32)
 

@@ -783,6 +783,15 @@ def _cells(mesh: Mesh) -> list:
     return [tuple(c) for c in np.rint(lower_left / VOXEL).astype(int).tolist()]
 
 
+def libm(fn, x) -> np.ndarray:
+    """``fn`` (a function of the ``math`` module) of each element of ``x``.  Used where a fitness depends on a
+    transcendental function: numpy's vector loops for sin, log1p, arccos and others round otherwise on CPUs with
+    AVX-512 (numpy issue 23523), the C library's scalar functions alike on every x86-64 CPU with FMA, so the
+    same seed gives the same fitness on either (docs/evaluator.md, "Determinism")."""
+    x = np.asarray(x, dtype=float)
+    return np.array([fn(v) for v in x.ravel().tolist()]).reshape(x.shape)
+
+
 def spring_damping(k, substep_dt: float, relax_time: float):
     """Damping of a spring of stiffness ``k`` between two unit masses such that, in Chipmunk's step
     (spring impulse k x h, then the relative velocity kept with factor d = exp(-c h / m)), the gap x
@@ -791,4 +800,4 @@ def spring_damping(k, substep_dt: float, relax_time: float):
     the rest length to 0.6 % of the way to the goal; the full stiffness within the substep acts as
     damping), with nearly the same time for every stiffness."""
     m = POINT_MASS / 2.0                  # reduced mass of two unit masses
-    return m / substep_dt * np.log1p(np.asarray(k) * substep_dt * relax_time / m)
+    return m / substep_dt * libm(math.log1p, np.asarray(k) * substep_dt * relax_time / m)

@@ -94,3 +94,27 @@ def test_cli_prints_fitness_and_time_and_writes_a_gif(tmp_path, capsys):
     assert 'time ' in out and f'episode return {fitness:.4f}' in out  # the GIF replays the scored gait
     assert Image.open(gif).n_frames > 100
     assert main(['--body', str(tmp_path / 'missing.json')]) == 2
+
+
+# One evaluation printed exactly, in a fresh interpreter (the numeric back-ends are chosen at import): a body
+# that evolution found, whose fitness moved in the last bits with OpenBLAS's kernels before the evaluator
+# stopped using BLAS.
+EVALUATE_ONCE = ("from pgde_evaluator.evaluation import evaluate_body; "
+                 "body = [[4, 3, 4, 3, 2], [0, 0, 3, 0, 0], [0, 0, 4, 3, 0], [3, 4, 4, 3, 3], [1, 3, 3, 0, 0]]; "
+                 "print(evaluate_body(body, 'pgde/Pusher-v0', 'open_loop', 1_500, seed=1826343486).fitness.hex())")
+
+
+def test_the_fitness_does_not_depend_on_the_cpus_vector_kernels():
+    # OpenBLAS and numpy pick their kernels by CPU (AVX-512 hosts take other rounding paths, numpy issue
+    # 23523); the evaluator uses neither BLAS nor numpy's transcendental vector loops where a fitness
+    # depends on them, so forcing other kernels here changes no bit (docs/evaluator.md, "Determinism")
+    import os
+    import subprocess
+    import sys
+
+    def fitness(**env):
+        return subprocess.run([sys.executable, '-c', EVALUATE_ONCE], env=dict(os.environ, **env), check=True,
+                              capture_output=True, text=True, timeout=300).stdout.strip().splitlines()[-1]
+    default = fitness()
+    assert fitness(OPENBLAS_CORETYPE='Prescott') == default
+    assert fitness(NPY_DISABLE_CPU_FEATURES='X86_V3') == default

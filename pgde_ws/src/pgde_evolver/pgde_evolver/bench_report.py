@@ -494,14 +494,22 @@ def _generator_text(settings) -> str:
 
 
 def _simulator_text(records) -> str:
-    """The simulator(s) the finished runs were evaluated by; more than one is said loudly."""
+    """The simulator(s) the finished runs were evaluated by.  Methods are compared within a task, so each task's
+    runs must share one: tasks of different simulators are named task by task, two within a task said loudly."""
     counts = {}
-    for rec in records.values():
+    for (task, _, _), rec in records.items():
+        per_task = counts.setdefault(task, {})
         name = rec.simulator or 'not recorded'
-        counts[name] = counts.get(name, 0) + 1
-    if len(counts) <= 1:
-        return next(iter(counts), 'no finished run')
-    return 'MIXED, these runs do not compare: ' + ', '.join(f'{n} runs by {name}' for name, n in sorted(counts.items()))
+        per_task[name] = per_task.get(name, 0) + 1
+    names = {name for per_task in counts.values() for name in per_task}
+    if len(names) <= 1:
+        return next(iter(names), 'no finished run')
+    mixed = [task for task, per_task in counts.items() if len(per_task) > 1]
+    text = '; '.join(f'{task}: ' + ', '.join(f'{n} runs by {name}' for name, n in sorted(per_task.items()))
+                     for task, per_task in sorted(counts.items()))
+    if mixed:
+        return f'MIXED within {", ".join(sorted(mixed))}, these runs do not compare: {text}'
+    return f'one per task (each table compares runs of one simulator): {text}'
 
 
 def _prior_text(weights) -> str:

@@ -31,6 +31,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
+from pathlib import Path
 from typing import Callable, Dict, List, Optional, Sequence, Set, Tuple
 
 import numpy as np
@@ -421,7 +422,20 @@ def default_run_id(config: EvolutionConfig) -> str:
 def software_versions() -> Dict[str, str]:
     import pgde_core
     return {'pgde_evolver': __version__, 'pgde_core': getattr(pgde_core, '__version__', 'unknown'),
-            'numpy': np.__version__, 'python': platform.python_version()}
+            'numpy': np.__version__, 'python': platform.python_version(), 'cpu': cpu_kind()}
+
+
+def cpu_kind() -> str:
+    """The CPU's model name and whether it has AVX-512: on another kind of CPU the same seed gives the same
+    run only to the last bits of each fitness (numpy's vector math and OpenBLAS's kernels round otherwise;
+    docs/evaluator.md, "Determinism"), so a bag says where it was recorded."""
+    try:
+        lines = Path('/proc/cpuinfo').read_text().splitlines()
+    except OSError:
+        return platform.processor() or platform.machine()
+    model = next((line.split(':', 1)[1].strip() for line in lines if line.startswith('model name')), platform.machine())
+    flags = next((line.split(':', 1)[1].split() for line in lines if line.startswith('flags')), [])
+    return f"{model}, {'AVX-512' if 'avx512f' in flags else 'no AVX-512'}"
 
 
 def _fmt_duration(seconds: float) -> str:

@@ -252,7 +252,11 @@ def test_report_says_when_runs_of_two_simulators_are_mixed():
     assert bench_report._simulator_text(one) == 'sha256:aaaa'
     mixed = {**one, ('Walker-v0', 'ga', 2): record('')}
     assert bench_report._simulator_text(mixed) == \
-        'MIXED, these runs do not compare: 1 runs by not recorded, 2 runs by sha256:aaaa'
+        'MIXED within Walker-v0, these runs do not compare: Walker-v0: 1 runs by not recorded, 2 runs by sha256:aaaa'
+    # methods are compared within a task: two tasks of two simulators are no mix, but named
+    per_task = {**one, ('Pusher-v0', 'ga', 0): record('sha256:bbbb')}
+    assert bench_report._simulator_text(per_task) == ('one per task (each table compares runs of one simulator): '
+                                                      'Pusher-v0: 1 runs by sha256:bbbb; Walker-v0: 2 runs by sha256:aaaa')
 
 
 def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):

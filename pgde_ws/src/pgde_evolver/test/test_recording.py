@@ -54,6 +54,13 @@ def test_bag_reads_back_every_generation(recorded):
     assert len(table.splitlines()) == 2 + len(result.summaries) and 'WARNING' not in table
 
 
+def test_bag_says_on_what_kind_of_cpu_it_was_recorded(recorded):
+    # the last bits of a fitness depend on it (docs/evaluator.md, "Determinism")
+    from pgde_evolver.loop import cpu_kind
+    versions = read_run(recorded[0]).versions
+    assert versions['cpu'] == cpu_kind() and versions['cpu'].endswith('AVX-512') and len(versions['cpu']) > len('no AVX-512')
+
+
 def test_bag_is_readable_by_rosbags(recorded):
     from rosbags.highlevel import AnyReader
     path, cfg, result = recorded

@@ -56,7 +56,6 @@ class VoxelEnv(gym.Env):
         n_act = self.sim.n_actuators
         self.action_space = gym.spaces.Box(sim.ACTION_LOW, sim.ACTION_HIGH, (n_act,), np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.obs_size(self.n_points),), np.float32)
-        self._mean_w = np.full(self.n_points, 1.0 / self.n_points)
         self._cache()
         self._start_pose()
         self._start_state()
@@ -112,9 +111,10 @@ class VoxelEnv(gym.Env):
         self._r0 = p0 - p0.mean(0)
 
     def _cache(self) -> None:
-        """Robot state of this step, computed once: mean of x, y, vx, vy in one product."""
+        """Robot state of this step, computed once: mean of x, y, vx, vy (numpy's sum, not a BLAS product, whose
+        rounding depends on the CPU's kernel; docs/evaluator.md, "Determinism")."""
         self._r = self.sim.state[self.sim.robot.sl]
-        self._c = self._mean_w @ self._r
+        self._c = self._r.mean(0)
 
     def com(self) -> np.ndarray:
         return self._c[:2]
@@ -137,7 +137,7 @@ class VoxelEnv(gym.Env):
         ok = mag0 * mag > 1e-12
         u = r[ok] / mag[ok, None]
         u0 = r0[ok] / mag0[ok, None]
-        angle = float((np.arccos(np.clip((u * u0).sum(1), -1.0, 1.0)) * mag0[ok]).sum() / mag0.sum())
+        angle = float((sim.libm(math.acos, np.clip((u * u0).sum(1), -1.0, 1.0)) * mag0[ok]).sum() / mag0.sum())
         cross = float((u[:, 0] * u0[:, 1] - u[:, 1] * u0[:, 0]).sum())
         return TWO_PI - angle if cross > 0 else angle
 
