@@ -1,6 +1,7 @@
 """The measurement scripts in tools/ that feed the docs, checked on data they can make without EvoGym."""
 
 import argparse
+import dataclasses
 import importlib.util
 import json
 from pathlib import Path
@@ -80,8 +81,8 @@ def gait_search_file(evogym_measure, task, bodies, gaits):
     return {'task': task, 'gaits': gaits.tolist(), 'bodies': [b.tolist() for b in bodies],
             'first_actions': [[evogym_measure.periodic_gait_action(bodies[0], z, t).tolist() for t in range(3)]
                               for z in gaits],
-            'results': [[{'return': 1.0 + g, 'x_max': 10.0 + g, 'steps': 600} for g in range(len(gaits))]
-                        for _ in bodies]}
+            'results': [[{'return': 1.0 + g, 'x_max': 10.0 + g, 'dx': 2.0 * g - 1.0, 'steps': 500}
+                         for g in range(len(gaits))] for _ in bodies]}
 
 
 def test_open_loop_ceiling_replays_the_evogym_sides_gaits_and_refuses_other_ones():
@@ -109,7 +110,33 @@ def test_open_loop_ceiling_replays_the_evogym_sides_gaits_and_refuses_other_ones
         ceiling.compare(other)
 
 
-def test_evolved_in_evogym_recovers_the_fitted_gait_and_refits_the_bags_fitness(tmp_path):
+def test_gait_search_draws_periods_in_the_range_asked_and_the_pairs_are_compared_per_period():
+    import numpy as np
+    from pgde_evaluator.open_loop import PeriodicGait
+    evogym_measure, ceiling = load_tool('evogym_measure'), load_tool('open_loop_ceiling')
+    body = np.array(evogym_measure.SPEED_BOT)
+    # the default is the whole family: the same numbers as a plain draw in the unit cube
+    assert np.array_equal(evogym_measure.random_gaits(np.random.default_rng(4), 5), np.random.default_rng(4).random((5, 4)))
+    short = evogym_measure.random_gaits(np.random.default_rng(4), 200, (6.0, 12.0))
+    periods = [PeriodicGait(body, z).period for z in short]
+    assert 6.0 <= min(periods) and max(periods) <= 12.0 and max(periods) - min(periods) > 5.0
+    gaits = np.vstack([evogym_measure.random_gaits(np.random.default_rng(5), 3, (6.0, 8.0)),
+                       evogym_measure.random_gaits(np.random.default_rng(6), 3, (20.0, 30.0))])
+    measured = gait_search_file(evogym_measure, 'Walker-v0', [body], gaits)
+    measured['results'][0][5]['steps'] = 321          # EvoGym's solver went unstable: not a pair to compare
+    rows = ceiling.compare(measured)
+    table = {(c['period_from'], c['period_to']): c for c in ceiling.by_period(rows)}
+    assert table[(6.0, 120.0)]['n'] == 5 and table[(6.0, 120.0)]['ended_apart'] == 1
+    assert table[(6.0, 8.0)]['n'] == 3 and table[(14.0, 120.0)]['n'] == 2
+    assert table[(8.0, 10.0)] == {'n': 0, 'ended_apart': 0, 'period_from': 8.0, 'period_to': 10.0}
+    short_pairs = rows[0]['pairs'][:3]
+    figures = table[(6.0, 8.0)]
+    assert figures['return_evogym'] == np.mean([1.0, 2.0, 3.0])
+    assert np.isclose(figures['scale'], np.mean([abs(p['ours']['dx']) for p in short_pairs]) / np.mean([1.0, 1.0, 3.0]))
+    assert -1.0 <= figures['rho_dx'] <= 1.0 and figures['scale_top'] > 0
+
+
+def test_evolved_in_evogym_recovers_the_fitted_gait_and_refits_the_bags_fitness(tmp_path, monkeypatch):
     # export repeats each run's evaluation with the run's own seed and refuses when the fitness differs
     # from the bag's; the gait it hands to EvoGym must redraw the fitted one exactly
     import shutil
@@ -128,8 +155,21 @@ def test_evolved_in_evogym_recovers_the_fitted_gait_and_refits_the_bags_fitness(
     data = evolved.export(args)
     assert [r['method'] for r in data['runs']] == ['pgde'] and len(data['gaits'][0]) == 2
     # the fitted gait replayed from reset(seed=0) scores the bag's fitness: the tasks do not draw from the seed
-    assert data['ours'][0][0]['return'] == pytest.approx(data['runs'][0]['fitness'])
+    assert data['ours'][0][0]['return'] == pytest.approx(data['runs'][0]['fitness'], rel=evolved.REFIT_TOLERANCE)
     assert np.isfinite(data['repeat_fitness'][0]) and data['repeat_fitness'][0] != data['runs'][0]['fitness']
+    # a bag of the evaluator before it was made CPU-independent, refitted on another kind of CPU, differs a little
+    true_evaluate = evolved.evaluate_body
+
+    def evaluate_off_by(delta):
+        def evaluate(*a, **kw):
+            outcome = true_evaluate(*a, **kw)
+            return dataclasses.replace(outcome, fitness=outcome.fitness + delta)
+        return evaluate
+    monkeypatch.setattr(evolved, 'evaluate_body', evaluate_off_by(0.005))
+    evolved.export(args)
+    monkeypatch.setattr(evolved, 'evaluate_body', evaluate_off_by(0.1))
+    with pytest.raises(ValueError, match='the bag says'):
+        evolved.export(args)
 
 
 def test_evolved_in_evogym_compares_per_body_and_method_and_checks_the_evogym_sides_gaits():

@@ -20,9 +20,10 @@ that was chosen on the reference's calibration part.
 
 ``gait-search``: speed_bot and sampled bodies under the same random open-loop gaits that our ``open_loop``
 mode draws from (pgde_evaluator.open_loop.PeriodicGait's formula, four numbers in the unit cube), whole
-episodes from ``reset(seed=0)``: each gait's return and the furthest x its robot's mean point reached, in
-voxels.  Whether any such gait passes a task's first obstacle in EvoGym; ``python tools/open_loop_ceiling.py
-FILE`` replays the file's bodies and gaits in ours beside it.
+episodes from ``reset(seed=0)``: each gait's return, x displacement and the furthest x its robot's mean point
+reached, in voxels.  Whether any such gait passes a task's first obstacle in EvoGym; ``python
+tools/open_loop_ceiling.py FILE`` replays the file's bodies and gaits in ours beside it.  ``--period-range LO HI``
+draws only gaits of periods LO-HI env steps (the short ones that the evaluator's fits end at).
 
 ``gaits``: the bodies of a file, each under its own list of those gaits (whole episodes from ``reset(seed=0)``):
 ``python tools/evolved_in_evogym.py`` writes the file from a bench's bags (each run's final best body, the gait
@@ -147,9 +148,20 @@ def periodic_gait_action(body, z, t):
 
 
 def gait_returns(task, body, gaits):
-    """Whole episodes of ``body`` under each gait (PeriodicGait's four numbers): return, furthest x, steps."""
+    """Whole episodes of ``body`` under each gait (PeriodicGait's four numbers): return, furthest x, x
+    displacement of the robot's mean point (voxels), steps."""
     runs = [episode(task, body, lambda t, z=z: periodic_gait_action(body, z, t), max_steps=None) for z in gaits]
-    return [{'return': r['return'], 'x_max': r['x_max'], 'steps': r['ended_at']} for r in runs]
+    return [{'return': r['return'], 'x_max': r['x_max'], 'dx': r['com_end'][0] - r['com'][0][0], 'steps': r['ended_at']}
+            for r in runs]
+
+
+def random_gaits(rng, n, period_range=(6.0, 120.0)):
+    """n of PeriodicGait's four numbers, uniform in the unit cube but for the period's number, uniform over the
+    part that gives periods in ``period_range`` (env steps; the default, the whole family, leaves it uniform)."""
+    z = rng.random((n, 4))
+    lo, hi = (np.log(p / 6.0) / np.log(120.0 / 6.0) for p in period_range)
+    z[:, 0] = lo + (hi - lo) * z[:, 0]
+    return z
 
 
 def first_actions(body, gaits):
@@ -166,12 +178,12 @@ def gait_search(args):
     random.seed(args.seed)
     np.random.seed(args.seed)
     bodies = [np.array(SPEED_BOT)] + [sample_robot((5, 5))[0].astype(int) for _ in range(args.bodies)]
-    gaits = np.random.default_rng(args.seed).random((args.gaits, 4))
+    gaits = random_gaits(np.random.default_rng(args.seed), args.gaits, args.period_range)
     results = []
     for n, body in enumerate(bodies, 1):
         results.append(gait_returns(args.task, body, gaits))
         Path(args.out).write_text(json.dumps({
-            'task': args.task, 'sampler_seed': args.seed, 'gaits': gaits.tolist(),
+            'task': args.task, 'sampler_seed': args.seed, 'period_range': list(args.period_range), 'gaits': gaits.tolist(),
             'first_actions': first_actions(bodies[0], gaits),
             'protocol': GAITS_PROTOCOL + '; bodies[0] is speed_bot', 'bodies': [b.tolist() for b in bodies[:n]],
             'results': results}))
@@ -262,6 +274,8 @@ def main(argv=None):
     gs.add_argument('--bodies', type=int, default=3, help='sampled bodies besides speed_bot')
     gs.add_argument('--gaits', type=int, default=24)
     gs.add_argument('--seed', type=int, default=3, help='sample_robot and gait seed')
+    gs.add_argument('--period-range', type=float, nargs=2, default=(6.0, 120.0), metavar=('LO', 'HI'),
+                    help="the gaits' periods drawn from LO-HI env steps only (default: the whole family, 6-120)")
     gs.add_argument('--out', required=True)
     ga = sub.add_parser('gaits', help="a file's bodies, each under its own open-loop gaits")
     ga.add_argument('file', help='{"task", "bodies", "gaits": [[z, ...] per body]}')

@@ -32,7 +32,7 @@ import numpy as np
 from scipy.stats import spearmanr
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))   # the sibling tool, also when loaded by path (tests)
-from open_loop_ceiling import check_gaits, replay  # noqa: E402
+from open_loop_ceiling import PERIOD_BINS, check_gaits, replay  # noqa: E402
 from pgde_evaluator.evaluation import evaluate_body
 from pgde_evaluator.open_loop import T_MAX, T_MIN, PeriodicGait
 from pgde_evolver.bag import read_run
@@ -67,6 +67,12 @@ def finished_runs(bench_out: Path, task: str):
         yield bag.parent.name, int(bag.stem[len('seed'):]), last.best, float(last.best_fitness), mode, int(steps)
 
 
+# How far the fit repeated here may be from the bag's fitness (relative): equal where the bag was recorded, but a
+# bag of an evaluator before sha256:e5ecc3b36cf9d856 refitted on another kind of CPU differs in the last bits, and
+# by up to 0.2 % on a few bodies whose fit took another turn (docs/evaluator.md, "Determinism"); another seed
+# or simulator moves a fitness by tenths.
+REFIT_TOLERANCE = 0.01
+
 # A second evaluation of each body in ours, at another seed: how well our own evaluator agrees with itself on
 # these bodies, the yardstick for how well EvoGym's evaluation can agree with ours.
 REPEAT_SEED_OFFSET = 7_919
@@ -80,7 +86,7 @@ def export(args) -> dict:
             raise ValueError(f'{method} seed {seed} was evaluated by {mode}, not open_loop')
         body = np.asarray(best.body)
         outcome = evaluate_body(body, task=task_id(args.task), mode=mode, steps=steps, seed=best.seed)
-        if outcome.fitness != fitness:
+        if abs(outcome.fitness - fitness) > REFIT_TOLERANCE * max(1.0, abs(fitness)):
             raise ValueError(f'{method} seed {seed}: the fit gives {outcome.fitness}, the bag says {fitness}')
         own = np.vstack([gait_numbers(body, outcome.controller), random_gaits])
         repeats.append(evaluate_body(body, task=task_id(args.task), mode=mode, steps=steps,
@@ -156,9 +162,6 @@ def compare(ours: dict, evogym: dict, fitted_in_evogym: Optional[dict] = None, l
             'rho_evogym_fit': rho('evogym_fit_ours', 'fitness_evogym')}
 
 
-# Bins of a fitted gait's period in env steps: the evaluator's fits end mostly below 12 steps, the calibration
-# reference's shortest gait period (colwave12; docs/results/calibration/short-periods/ measures shorter ones).
-PERIOD_BINS = (T_MIN, 8.0, 10.0, 14.0, T_MAX)
 # (name, period, return in ours, return in EvoGym) of the two fitted gaits each body has
 FITTED_GAITS = (('fitted in ours', 'fitted_period', 'fitted_ours', 'fitted_evogym'),
                 ('fitted in EvoGym', 'evogym_fit_period', 'evogym_fit_ours', 'fitness_evogym'))
