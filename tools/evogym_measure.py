@@ -32,6 +32,9 @@ our evaluator fitted to it, and random gaits) and compares the two simulators on
 ``fit``: the same file's bodies under our own open-loop evaluator (pgde_evaluator.open_loop, from the project's
 sources) run on EvoGym's env: the fitness EvoGym would have given each run's final best body.
 
+``speed``: EvoGym's env steps per second on speed_bot under random actions, timed as bench_sim times ours: the
+baseline of the simulator's speed target (at least 10x EvoGym), measured in the same sitting.
+
 ``free-turn``: bodies floating in empty space under a column wave, and the angle they have turned
 after 25, 50 and 100 steps -- what sim.py's travel limits were checked against (docs/simulator.md).
 
@@ -234,6 +237,28 @@ def fit(args):
               f"{fitness:.3f} (ours {run['fitness']:.3f})", flush=True)
 
 
+def speed(args):
+    """EvoGym's env steps per second of CPU time on one task and body under random actions, as
+    ``python -m pgde_evaluator.bench_sim`` times ours (actions drawn beforehand, resets at episode ends
+    included): the baseline of its speed target, measured in the same sitting."""
+    import time
+    import gymnasium as gym
+    import evogym.envs  # noqa: F401  (registers the tasks)
+    env = gym.make(args.task, body=np.array(SPEED_BOT))
+    rates = []
+    for run in range(args.runs):
+        env.reset(seed=run)
+        actions = np.random.default_rng(run).uniform(0.6, 1.6, (args.steps, env.action_space.shape[0]))
+        start = time.process_time()
+        for a in actions:
+            _, _, terminated, truncated, _ = env.step(a)
+            if terminated or truncated:
+                env.reset()
+        rates.append(args.steps / (time.process_time() - start))
+    print(f'EvoGym {args.task} speed_bot: {np.median(rates):.0f} env steps/s (median of {args.runs} x {args.steps} '
+          f'steps, CPU time; runs {", ".join(f"{r:.0f}" for r in rates)})')
+
+
 def free_turn(_args):
     from evogym import EvoSim, EvoWorld
     for body, mid, amplitude in FREE_BODIES:
@@ -283,12 +308,16 @@ def main(argv=None):
     fi = sub.add_parser('fit', help="a file's bodies under our open-loop evaluator, on EvoGym's env")
     fi.add_argument('file', help='tools/evolved_in_evogym.py export\'s output')
     fi.add_argument('--out', required=True)
+    sp = sub.add_parser('speed', help="EvoGym's env steps/s on speed_bot, as bench_sim times ours")
+    sp.add_argument('--task', default='Walker-v0')
+    sp.add_argument('--runs', type=int, default=3)
+    sp.add_argument('--steps', type=int, default=2000)
     sub.add_parser('free-turn', help='free-floating bodies: how far they turn')
     args = parser.parse_args(argv)
     if args.command == 'episodes' and args.seed == 7:
         parser.error('seed 7 draws the reference bodies themselves; pick another')
     {'episodes': episodes, 'perturbed': perturbed, 'gait-search': gait_search, 'gaits': gaits_of_file,
-     'fit': fit, 'free-turn': free_turn}[args.command](args)
+     'fit': fit, 'speed': speed, 'free-turn': free_turn}[args.command](args)
     return 0
 
 
