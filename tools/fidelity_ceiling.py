@@ -59,9 +59,13 @@ def scale_by_gait(ours: dict, evo: dict, gaits: list) -> dict:
 def scale_where_first_is_generous(first: dict, second: dict, gaits: list, share: float = 0.1) -> float:
     """mean |dx| in ``first`` over mean |dx| in ``second`` on the ``share`` of (body, moving gait) pairs that
     ``first`` moves farthest: what selection on ``first`` sees of the second, as evolution selects in ours."""
-    a, b = moving_abs_dx(first, gaits).ravel(), moving_abs_dx(second, gaits).ravel()
-    top = np.argsort(-a, kind='stable')[:max(1, round(share * a.size))]
-    return float(a[top].mean() / b[top].mean())
+    return scale_on_top(moving_abs_dx(first, gaits).ravel(), moving_abs_dx(second, gaits).ravel(), share)
+
+
+def scale_on_top(first_abs_dx: np.ndarray, second_abs_dx: np.ndarray, share: float = 0.1) -> float:
+    """mean of the first simulator's |dx| over the second's on the ``share`` of pairs where the first's is largest."""
+    top = np.argsort(-first_abs_dx, kind='stable')[:max(1, round(share * first_abs_dx.size))]
+    return float(first_abs_dx[top].mean() / second_abs_dx[top].mean())
 
 
 def compare(path: Path, pool) -> dict:

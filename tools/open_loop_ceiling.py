@@ -32,6 +32,9 @@ from pgde_evaluator.episodes import rollout
 from pgde_evaluator.open_loop import T_MAX, T_MIN, PeriodicGait
 from pgde_evaluator.sim import VOXEL
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))   # the sibling tool, also when loaded by path (tests)
+from fidelity_ceiling import scale_on_top  # noqa: E402
+
 
 class FurthestX(gymnasium.Wrapper):
     """Keeps the largest x (voxels) the robot's centre of mass reaches after any step, and its x displacement."""
@@ -107,11 +110,10 @@ def pair_figures(pairs) -> dict:
     if len(pairs) < 3:
         return {'n': len(pairs)}
     ours_dx, evogym_dx = (np.array([p[side]['dx'] for p in pairs]) for side in ('ours', 'evogym'))
-    top = np.argsort(-np.abs(ours_dx))[:max(1, round(TOP_SHARE * len(pairs)))]
     return {'n': len(pairs), 'rho_dx': float(spearmanr(ours_dx, evogym_dx)[0]),
             'rho_return': float(spearmanr([p['ours']['return'] for p in pairs], [p['evogym']['return'] for p in pairs])[0]),
             'scale': float(np.abs(ours_dx).mean() / np.abs(evogym_dx).mean()),
-            'scale_top': float(np.abs(ours_dx[top]).mean() / np.abs(evogym_dx[top]).mean()),
+            'scale_top': scale_on_top(np.abs(ours_dx), np.abs(evogym_dx), TOP_SHARE),
             'return_ours': float(np.mean([p['ours']['return'] for p in pairs])),
             'return_evogym': float(np.mean([p['evogym']['return'] for p in pairs]))}
 
