@@ -37,6 +37,7 @@ from . import bench_stats
 from .bench_presets import SIMULATOR_VERSION_KEY, run_config, short_task
 from .bench_stats import mean_std
 from .config import METHODS
+from .loop import cpu_model
 
 # The ordering the issue asks about: each method at least as good as the next (mean best fitness).
 # CPPN-NEAT is in Table I but not in the chain (the paper ranks it neither above nor below GA/CDMEO).
@@ -475,15 +476,7 @@ def _git_commit() -> str:
 
 
 def _machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path('/proc/cpuinfo').read_text().splitlines():
-            if line.startswith('model name'):
-                cpu = line.split(':', 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return (f'{platform.system()} {platform.machine()}, {os.cpu_count()} CPU(s) ({cpu}), '
+    return (f'{platform.system()} {platform.machine()}, {os.cpu_count()} CPU(s) ({cpu_model()}), '
             f'Python {platform.python_version()}')
 
 

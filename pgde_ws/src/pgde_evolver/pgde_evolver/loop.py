@@ -429,13 +429,21 @@ def cpu_kind() -> str:
     """The CPU's model name and whether it has AVX-512: on another kind of CPU the same seed gives the same
     run only to the last bits of each fitness (numpy's vector math and OpenBLAS's kernels round otherwise;
     docs/evaluator.md, "Determinism"), so a bag says where it was recorded."""
+    flags = next((line.split(':', 1)[1].split() for line in _cpuinfo() if line.startswith('flags')), [])
+    return f"{cpu_model()}, {'AVX-512' if 'avx512f' in flags else 'no AVX-512'}"
+
+
+def cpu_model() -> str:
+    """The CPU's model name (/proc/cpuinfo), else what platform knows."""
+    return next((line.split(':', 1)[1].strip() for line in _cpuinfo() if line.startswith('model name')),
+                platform.processor() or platform.machine())
+
+
+def _cpuinfo() -> List[str]:
     try:
-        lines = Path('/proc/cpuinfo').read_text().splitlines()
+        return Path('/proc/cpuinfo').read_text().splitlines()
     except OSError:
-        return platform.processor() or platform.machine()
-    model = next((line.split(':', 1)[1].strip() for line in lines if line.startswith('model name')), platform.machine())
-    flags = next((line.split(':', 1)[1].split() for line in lines if line.startswith('flags')), [])
-    return f"{model}, {'AVX-512' if 'avx512f' in flags else 'no AVX-512'}"
+        return []
 
 
 def _fmt_duration(seconds: float) -> str:
