@@ -235,3 +235,37 @@ def test_evogym_measure_fit_runs_our_open_loop_evaluator_unchanged(tmp_path, mon
     evolved = load_tool('evolved_in_evogym')
     replayed = evolved.evogym_fits_in_ours({'task': 'Walker-v0', 'bodies': [body.tolist()]}, result)
     assert replayed == [pytest.approx(result['results'][0]['fitness'])]
+
+
+def test_physics_digest_is_the_same_for_the_same_physics_and_differs_for_other(monkeypatch):
+    # the check that a speed-up simulates the same physics bit for bit: reproducible, and it sees a change
+    # of one constant's last bit
+    tool = load_tool('physics_digest')
+    first = tool.digest(['Walker-v0', 'Pusher-v0'], 5)
+    assert tool.digest(['Walker-v0', 'Pusher-v0'], 5) == first
+    from pgde_evaluator import sim
+    monkeypatch.setattr(sim, 'ENV_DT', sim.ENV_DT * (1 + 2 ** -52))
+    assert tool.digest(['Walker-v0', 'Pusher-v0'], 5) != first
+    with pytest.raises(SystemExit):
+        tool.main(['--steps', '0'])
+
+
+def test_reevaluate_bests_evaluates_each_final_best_again_at_another_seed(tmp_path, monkeypatch):
+    import shutil
+    tool = load_tool('reevaluate_bests')
+    bag = TOOLS.parent / 'docs/results/tuning-screened-elite/bags/Pusher-v0/pgde/seed100.mcap'
+    (tmp_path / 'Pusher-v0' / 'pgde').mkdir(parents=True)
+    shutil.copy(bag, tmp_path / 'Pusher-v0' / 'pgde' / 'seed100.mcap')
+    seen = []
+
+    def evaluate(body, task, mode, steps, seed):
+        seen.append((task, mode, steps, seed))
+        return dataclasses.make_dataclass('Outcome', ['fitness'])(1.5)
+    monkeypatch.setattr(tool, 'evaluate_body', evaluate)
+    result = tool.reevaluate(tmp_path, 'Pusher-v0')
+    [run] = result['runs']
+    # the bench's own evaluator, at the run's evaluation seed of that body moved by the offset
+    assert seen == [('pgde/Pusher-v0', 'open_loop', run['steps'], run['eval_seed'] + tool.REPEAT_SEED_OFFSET)]
+    assert run['again'] == 1.5 and result['methods']['pgde'] == {'n': 1, 'recorded': run['fitness'], 'again': 1.5}
+    with pytest.raises(ValueError, match='no finished run'):
+        tool.reevaluate(tmp_path, 'Walker-v0')

@@ -33,6 +33,7 @@ from scipy.stats import spearmanr
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))   # the sibling tool, also when loaded by path (tests)
 from open_loop_ceiling import PERIOD_BINS, check_gaits, replay  # noqa: E402
+from reevaluate_bests import REPEAT_SEED_OFFSET, evaluate_again, finished_runs  # noqa: E402
 from pgde_evaluator.evaluation import evaluate_body
 from pgde_evaluator.open_loop import T_MAX, T_MIN, PeriodicGait
 from pgde_evolver.bag import read_run
@@ -54,29 +55,11 @@ def gait_numbers(body, gait: PeriodicGait) -> np.ndarray:
     return z
 
 
-def finished_runs(bench_out: Path, task: str):
-    """(method, seed, final best Candidate, its fitness, evaluator mode, steps) of each finished run of ``task``."""
-    for bag in sorted((bench_out / task).glob('*/seed*.mcap')):
-        if not bag.stem[len('seed'):].isdigit():    # seed<k>.resume<n>.mcap: an interrupted resume's file
-            continue
-        contents = read_run(bag)
-        last = contents.summaries[-1] if contents.summaries else None
-        if last is None or last.best is None or last.evaluations_used < int(contents.parameters['budget']):
-            continue
-        mode, steps = contents.versions['bench_evaluator'].split()[:2]
-        yield bag.parent.name, int(bag.stem[len('seed'):]), last.best, float(last.best_fitness), mode, int(steps)
-
-
 # How far the fit repeated here may be from the bag's fitness (relative): equal where the bag was recorded, but a
 # bag of an evaluator before sha256:e5ecc3b36cf9d856 refitted on another kind of CPU differs in the last bits, and
 # by up to 0.2 % on a few bodies whose fit took another turn (docs/evaluator.md, "Determinism"); another seed
 # or simulator moves a fitness by tenths.
 REFIT_TOLERANCE = 0.01
-
-# A second evaluation of each body in ours, at another seed: how well our own evaluator agrees with itself on
-# these bodies, the yardstick for how well EvoGym's evaluation can agree with ours.
-REPEAT_SEED_OFFSET = 7_919
-
 
 def export(args) -> dict:
     random_gaits = np.random.default_rng(args.seed).random((args.random_gaits, 4))
@@ -89,8 +72,7 @@ def export(args) -> dict:
         if abs(outcome.fitness - fitness) > REFIT_TOLERANCE * max(1.0, abs(fitness)):
             raise ValueError(f'{method} seed {seed}: the fit gives {outcome.fitness}, the bag says {fitness}')
         own = np.vstack([gait_numbers(body, outcome.controller), random_gaits])
-        repeats.append(evaluate_body(body, task=task_id(args.task), mode=mode, steps=steps,
-                                     seed=best.seed + REPEAT_SEED_OFFSET).fitness)
+        repeats.append(evaluate_again(body, args.task, mode, steps, best.seed))
         runs.append({'method': method, 'seed': seed, 'fitness': fitness, 'eval_seed': int(best.seed),
                      'mode': mode, 'steps': steps})
         bodies.append(body.tolist())
