@@ -1,5 +1,5 @@
 """The loops that run after every Chipmunk substep (sim.EdgeLimits, LimitFriction, SelfContact,
-TerrainCorners), compiled with numba.
+TerrainCorners), and the points' friction once per env step (World._set_friction), compiled with numba.
 
 Each substep touches a few hundred numbers; in numpy that is a dozen or more calls of ~1 us each per rule,
 most of an env step's time, so the rules are written here as plain loops over edges and (point, voxel)
@@ -54,6 +54,16 @@ def limits(state, ends, fixed, low, high, half_share, move, count):
                 state[p, 1] += move[p, 1]
                 count[p] = 0.0
     return moved
+
+
+@_jit
+def friction_coefficients(state, rows, at_rest, per_speed, out):
+    """World._set_friction's coefficient of each moving mesh point (state rows ``rows``), once per env step:
+    ``at_rest`` + ``per_speed`` x the point's speed, into ``out``."""
+    for k in range(len(rows)):
+        vx, vy = state[rows[k], 2], state[rows[k], 3]
+        out[k] = at_rest + per_speed * np.sqrt(vx * vx + vy * vy)
+    return out
 
 
 @_jit

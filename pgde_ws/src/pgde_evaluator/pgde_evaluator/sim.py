@@ -249,32 +249,39 @@ class BatchedCall:
     pymunk's get_space_bodies / set_space_bodies / get_space_arbiters build their call's set-up anew each
     time, a third of the cost of a call at this size.  The buffer keeps its memory across calls, so a view
     of all of it is made again only when that memory moved, and each call's rows are a slice of it; they
-    are overwritten by the next call.
+    are overwritten by the next call.  (These run after every substep: each Python call and attribute
+    look-up saved here is a few percent of an env step.)
     """
 
     def __init__(self, fields: int, floats_per_row: int, ints_per_row: int = 0):
         self._buf = pymunk.batch.Buffer()
         self._data = pymunk.batch.ffi.new('pmBatchedData *')
         self._data.fields = fields
-        self._data.floatArray, self._data.intArray = self._buf._float_arr, self._buf._int_arr
-        self._widths = {'float': floats_per_row, 'int': ints_per_row}
-        self._views = {}                            # 'float' / 'int' -> (memory, capacity, view)
+        self._floats, self._ints = self._buf._float_arr, self._buf._int_arr
+        self._data.floatArray, self._data.intArray = self._floats, self._ints
+        self._float_rows = _BufferRows(self._floats, floats_per_row, np.float64)
+        self._int_rows = _BufferRows(self._ints, ints_per_row, np.int64)
 
     def _call(self, each, space: pymunk.Space, func) -> None:
-        self._buf.clear()
+        self._floats.num = self._ints.num = 0
         each(space._space, func, self._data)
 
-    def _rows(self, kind: str) -> np.ndarray:
-        """This call's rows of the buffer's floats or ints, (n, width)."""
-        array, width = getattr(self._buf, f'_{kind}_arr'), self._widths[kind]
-        memory, capacity, view = self._views.get(kind, (None, 0, None))
-        if array.arr != memory or array.max != capacity:
-            memory, capacity = array.arr, array.max
-            whole = np.frombuffer(pymunk.batch.ffi.buffer(memory, 8 * capacity),      # cpFloat, uintptr_t: 8 bytes
-                                  dtype=np.float64 if kind == 'float' else np.int64)
-            view = whole[:capacity - capacity % width].reshape(-1, width)
-            self._views[kind] = memory, capacity, view
-        return view[:array.num // width]
+
+class _BufferRows:
+    """This call's rows of one of a pymunk.batch buffer's arrays, (n, width), as a view of its memory."""
+
+    def __init__(self, array, width: int, dtype):
+        self.array, self.width, self.dtype = array, width, dtype
+        self.memory, self.capacity, self.view = None, 0, None
+
+    def __call__(self) -> np.ndarray:
+        array = self.array
+        if array.arr != self.memory or array.max != self.capacity:
+            self.memory, self.capacity = array.arr, array.max
+            memory = pymunk.batch.ffi.buffer(self.memory, 8 * self.capacity)     # cpFloat, uintptr_t: 8 bytes
+            whole = np.frombuffer(memory, dtype=self.dtype)
+            self.view = whole[:self.capacity - self.capacity % self.width].reshape(-1, self.width)
+        return self.view[:array.num // self.width]
 
 
 class BodyBatch(BatchedCall):
@@ -285,16 +292,17 @@ class BodyBatch(BatchedCall):
         super().__init__(fields.value, floats_per_body)
         self._get = pymunk.batch.ffi.addressof(pymunk.batch.lib, 'pmSpaceBodyGetIteratorFuncBatched')
         self._set = pymunk.batch.ffi.addressof(pymunk.batch.lib, 'pmSpaceBodySetIteratorFuncBatched')
+        self._each = pymunk.batch.lib.cpSpaceEachBody
 
     def read(self, space: pymunk.Space) -> np.ndarray:
-        self._call(pymunk.batch.lib.cpSpaceEachBody, space, self._get)
-        return self._rows('float')
+        self._call(self._each, space, self._get)
+        return self._float_rows()
 
     def write(self, space: pymunk.Space) -> None:
         """Set every body from the view's values, as the last read left them or as changed since."""
-        floats = self._buf._float_arr
+        floats = self._floats
         count, floats.num = floats.num, 0          # the set iterator reads from the start
-        pymunk.batch.lib.cpSpaceEachBody(space._space, self._set, self._data)
+        self._each(space._space, self._set, self._data)
         floats.num = count
 
 
@@ -312,11 +320,12 @@ class ContactBatch(BatchedCall):
             raise RuntimeError(f'pymunk.batch packs a contact otherwise than sim.ContactBatch reads it: {layout.fields}')
         super().__init__(self.FIELDS.value, 4, 2)
         self._get = pymunk.batch.ffi.addressof(pymunk.batch.lib, 'pmSpaceArbiterIteratorFuncBatched')
+        self._each = pymunk.batch.lib.cpSpaceEachCachedArbiter
 
     def read(self, space: pymunk.Space) -> tuple:
         """(ids (C, 2), impulses and normals (C, 4))."""
-        self._call(pymunk.batch.lib.cpSpaceEachCachedArbiter, space, self._get)
-        return self._rows('int'), self._rows('float')
+        self._call(self._each, space, self._get)
+        return self._int_rows(), self._float_rows()
 
 
 class EdgeLimits:
@@ -383,6 +392,8 @@ class LimitFriction:
         if self.per_speed == 0.0:
             return False
         ids, impulses = self._contacts.read(space)
+        if not len(ids):
+            return False
         return kernels.limit_friction(state, moves, self.inv_mass, self.body_ids, self.rows, ids[:, 0], ids[:, 1],
                                       impulses, self.per_speed, self.substep_dt)
 
@@ -602,6 +613,7 @@ class World:
         covered = [cell for soft in self.objects for cell in _cells(soft.mesh)]
         self._terrain_corners = TerrainCorners(self.robot, convex_corners(terrain_boxes, covered), physics.contact_restitution)
         self._friction_rows = np.array(self._friction_rows, dtype=np.int64)
+        self._friction_mu = np.zeros(len(self._friction_rows))
         if self.objects:   # added last: a kinematic body is iterated with the dynamic ones, whose state rows come first
             space.add(self._anchor, *[shape for soft in self.objects for shape in soft.surface.shapes])
 
@@ -719,10 +731,10 @@ class World:
         inside, so that over time the tangential force is about 0.1 x load x sliding speed (viscous, and
         proportional to the load like Coulomb friction); Chipmunk's friction with this coefficient is
         that force, as long as it does not stop the point within a substep."""
-        vel = self.vel[self._friction_rows]
-        speed = np.sqrt(np.einsum('ij,ij->i', vel, vel))
-        for shape, mu in zip(self._friction_shapes, (self.physics.friction + self.physics.friction_per_speed * speed).tolist()):
-            _set_friction(shape, mu)
+        mu = kernels.friction_coefficients(self.state, self._friction_rows, self.physics.friction,
+                                           self.physics.friction_per_speed, self._friction_mu)
+        for shape, mu_i in zip(self._friction_shapes, mu.tolist()):
+            _set_friction(shape, mu_i)
 
     def _read(self) -> None:
         # copied: the next read overwrites the batch's memory

@@ -87,7 +87,8 @@ class VoxelEnv(gym.Env):
 
     def step(self, action):
         a = np.array(action, dtype=np.float64).reshape(self.action_space.shape)
-        self.sim.step(np.clip(a, sim.ACTION_LOW, sim.ACTION_HIGH, out=a))
+        # np.clip's Python wrapper costs more than the two ufuncs it comes to (the same values, NaN included)
+        self.sim.step(np.minimum(np.maximum(a, sim.ACTION_LOW, out=a), sim.ACTION_HIGH, out=a))
         self._cache()
         if not np.isfinite(self._c).all():   # never seen in the stability sweep; fail loudly if it happens
             raise FloatingPointError(f'{self.task}: simulation became non-finite at t={self.sim.time:.3f}')
@@ -112,9 +113,10 @@ class VoxelEnv(gym.Env):
 
     def _cache(self) -> None:
         """Robot state of this step, computed once: mean of x, y, vx, vy (numpy's sum, not a BLAS product, whose
-        rounding depends on the CPU's kernel; docs/evaluator.md, "Determinism")."""
+        rounding depends on the CPU's kernel; docs/evaluator.md, "Determinism").  ``sum(0) / n`` is what
+        ``mean(0)`` computes, bit for bit, without its Python wrapper."""
         self._r = self.sim.state[self.sim.robot.sl]
-        self._c = self._r.mean(0)
+        self._c = self._r.sum(0) / len(self._r)
 
     def com(self) -> np.ndarray:
         return self._c[:2]
