@@ -14,8 +14,8 @@
 # Measured since (2026-12-20, simulator sha256:6e73c885cc77dcd5, this command, nothing else running): the
 # first generation of GA and CDMEO at seed 0 (the same 8 random bodies) took 5:46 and 5:58, 43-45 s of
 # CPU per evaluation, about 2.3x the estimate: the 9 runs are ~2.2 hours on 2 workers.
-# Whole runs (2026-12-21, sha256:e5ecc3b36cf9d856, an AMD EPYC host): GA and CDMEO seed 0 took 52-53 min on
-# 2 workers, ~80 s per evaluation: the 9 runs are ~4 hours on 2 workers there.
+# The whole bench (2026-12-21, sha256:e5ecc3b36cf9d856, an AMD EPYC host, 2 workers): 37-53 min a run two at
+# once, 25 min alone, 6 h 9 min of runs summed: ~3 hours on 2 workers there (docs/results/bench-ppo-small/).
 seeds: [0, 1, 2]
 budget: {default: 40}
 evaluator: {mode: ppo, steps: 50000}
