@@ -37,10 +37,6 @@ def evaluate_again(body, task: str, mode: str, steps: int, eval_seed: int) -> fl
                          seed=int(eval_seed) + REPEAT_SEED_OFFSET).fitness
 
 
-def _evaluate_again(job) -> float:
-    return evaluate_again(*job)
-
-
 def finished_runs(bench_out: Path, task: str):
     """(method, seed, final best Candidate, its fitness, evaluator mode, steps) of each finished run of ``task``."""
     for bag in sorted((bench_out / task).glob('*/seed*.mcap')):
@@ -60,12 +56,12 @@ def reevaluate(bench_out: Path, task: str, workers: int = 1) -> dict:
             for method, seed, best, fitness, mode, steps in finished_runs(bench_out, task)]
     if not runs:
         raise ValueError(f'no finished run of {task} in {bench_out}')
-    jobs = [(np.asarray(r['body']), task, r['mode'], r['steps'], r['eval_seed']) for r in runs]
+    jobs = zip(*[(np.asarray(r['body']), task, r['mode'], r['steps'], r['eval_seed']) for r in runs])
     if workers > 1:
         with ProcessPoolExecutor(workers) as pool:
-            again = list(pool.map(_evaluate_again, jobs))
+            again = list(pool.map(evaluate_again, *jobs))
     else:
-        again = [_evaluate_again(job) for job in jobs]
+        again = list(map(evaluate_again, *jobs))
     for run, value in zip(runs, again):
         run['again'] = float(value)
     methods = {}
