@@ -254,14 +254,14 @@ def terrain_candidates(block, voxel_corners, corners, travel, out_voxel, out_cor
 
 
 @_jit
-def terrain_corners(block, cand_voxel, cand_corner, corners, corner_ends, voxel_corners, surface, restitution,
-                    push_limit):
-    """TerrainCorners.apply over the candidate pairs: a corner inside a voxel pushes the edge it came in by
-    (one of the corner's two terrain edges crosses it) back off it, both ends by the depth (at most
-    ``push_limit``), and their mean normal velocity onto the corner is reversed keeping ``restitution`` of
-    it.  Every hit is found on the positions before any push.  True if any edge was pushed."""
-    hits = np.empty((len(cand_voxel), 7))        # see _push; no point moves here
-    n = 0
+def terrain_corners(block, cand_voxel, cand_corner, corners, corner_ends, voxel_corners, surface, stiffness, offset,
+                    damping, substep_dt):
+    """TerrainCorners.apply over the candidate pairs: a corner inside a voxel pushes the edge it came in by (one
+    of the corner's two terrain edges crosses it) with EvoGym's penalty force, ``stiffness`` x (``offset`` +
+    depth) less ``damping`` x the edge's mean speed away from the corner, never pulling; each end's velocity
+    changes by half of it x ``substep_dt`` (unit masses).  Positions are left to the next substep.  True if
+    any edge was pushed."""
+    pushed = False
     for h in range(len(cand_voxel)):
         v, c = cand_voxel[h], cand_corner[h]
         quad = voxel_corners[v]
@@ -269,11 +269,15 @@ def terrain_corners(block, cand_voxel, cand_corner, corners, corner_ends, voxel_
         if k < 0:
             continue
         a, b = quad[k], quad[(k + 1) % 4]
-        v_out = 0.5 * (block[a, 2] + block[b, 2]) * nx + 0.5 * (block[a, 3] + block[b, 3]) * ny
-        _record(hits, n, -1, a, b, -min(depth, push_limit), max(v_out, 0.0) * -(1.0 + restitution), nx, ny)
-        n += 1
-    _push(block, hits[:n], (0.0, 1.0, 1.0))
-    return n > 0
+        # the edge goes off the corner along -n (n: the voxel's outward normal there)
+        away = -0.5 * ((block[a, 2] + block[b, 2]) * nx + (block[a, 3] + block[b, 3]) * ny)
+        force = max(stiffness * (offset + depth) - damping * away, 0.0)
+        kick = 0.5 * force * substep_dt
+        for end in (a, b):
+            block[end, 2] -= kick * nx
+            block[end, 3] -= kick * ny
+        pushed = True
+    return pushed
 
 
 @_jit

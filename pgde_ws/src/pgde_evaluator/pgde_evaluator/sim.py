@@ -84,10 +84,14 @@ FLOOR_FRICTION = 2.0
 # step (a quarter voxel more: 8 m/s for 3 ms, ``STEP_TRAVEL``).  SelfContact tests only the nearer pairs.
 STEP_TRAVEL = 0.025
 SELF_CONTACT_REACH = 0.1 + STEP_TRAVEL
-# A terrain corner enters a robot voxel by a few hundredths of a voxel a substep; one found deeper (a voxel
-# turned round it) is pushed out by at most this much a substep, over several: all at once, a move of a whole
-# voxel tore the voxel's other edges (one random body of 1,000 on DownStepper-v0).
-CORNER_PUSH_LIMIT = 0.1 * VOXEL
+# EvoGym's penalty contact (shared/calibration/README.md), for a terrain corner inside a robot voxel: a force of
+# CORNER_STIFFNESS x (CORNER_OFFSET + depth) on the voxel's edge, less CORNER_DAMPING x the edge's speed away
+# from the corner, never pulling, half on each end (TerrainCorners).  EvoGym's constants, no fitted one: it
+# builds up with depth over substeps where a push out at once with the velocity reversed stalled voxels that
+# slide over a corner (docs/simulator.md).  Stable at our substep: omega x dt = sqrt(2.1e6 / 2) x 5e-4 = 0.5.
+CORNER_STIFFNESS = 2.1e6
+CORNER_OFFSET = 0.005
+CORNER_DAMPING = 140.0
 
 
 @dataclass(frozen=True)
@@ -102,7 +106,7 @@ class Physics:
     friction_per_speed: float = 0.1  # ... plus this times its speed (s per unit): EvoGym's contact drag is viscous
     point_radius: float = 0.005     # a point's contact radius on terrain and objects: small, as EvoGym's corners are sharp
     contact_slop: float = 0.0002    # overlap left uncorrected (Chipmunk's slop): points rest this far inside terrain
-    contact_restitution: float = 0.5  # normal velocity kept, reversed, where a point is pushed out of a robot voxel
+    contact_restitution: float = 0.5  # normal velocity kept, reversed, where a robot point is pushed out of its own voxel
 
 
 PHYSICS = Physics()
@@ -450,21 +454,20 @@ class TerrainCorners:
     against the robot's voxels too.  Only a convex corner of the terrain (a ledge's end, a step's edge, a
     bump's top) can get inside a robot voxel whose points are all outside the terrain; when one does, the
     voxel's nearest surface edge that one of the corner's two terrain edges crosses (the edge it came in by,
-    as EvoGym picks it and as :class:`SelfContact` does) is pushed back off it, both of the edge's ends by
-    the whole depth (the terrain does not move; at most ``CORNER_PUSH_LIMIT`` a substep), and their normal
-    velocity towards the corner is reversed, keeping ``restitution`` of it.
+    as EvoGym picks it and as :class:`SelfContact` does) meets EvoGym's penalty force, which drives it off
+    the corner (``CORNER_STIFFNESS``: velocities only, after every substep; the terrain does not move).
 
     Without it a corner cuts into a robot voxel unopposed: a body hanging over a ledge folds round the
     edge and tips off, where EvoGym's corner holds the voxel's edge up.  (The corners along flat terrain
-    are left out: tested too, they ranked worse on the calibration part; and so are those flush with a
-    simulated voxel beside them or with the ground plane: :func:`convex_corners`, docs/simulator.md.)  The candidate
+    are left out: tested too, they ranked worse on the calibration part; and so are those on the ground
+    plane: :func:`convex_corners`, docs/simulator.md.)  The candidate
     (voxel, corner) pairs are found once per env step (:meth:`prepare`), as SelfContact's.
     """
 
-    def __init__(self, soft: SoftBody, corners: tuple, restitution: float):
+    def __init__(self, soft: SoftBody, corners: tuple, substep_dt: float):
         surface = surface_edges(soft.mesh.voxels)
         voxels = np.flatnonzero(surface.any(1))
-        self.rows, self.restitution = soft.sl, restitution
+        self.rows, self.substep_dt = soft.sl, substep_dt
         self.voxel_corners, self.surface = soft.mesh.voxels[voxels], surface[voxels]   # clockwise
         at, ends = corners
         order = np.argsort(at[:, 0], kind='stable')
@@ -481,21 +484,23 @@ class TerrainCorners:
         self.voxel, self.corner = self._found_voxel[:n], self._found_corner[:n]
 
     def apply(self, state: np.ndarray) -> bool:
-        """Push the robot's voxels (``state`` changed in place) off the corners inside them; True if any was."""
+        """Push the robot's voxels (``state``'s velocities changed in place) off the corners inside them; True if
+        any was."""
         if not len(self.voxel):
             return False
         return kernels.terrain_corners(state[self.rows], self.voxel, self.corner, self.corners, self.corner_ends,
-                                       self.voxel_corners, self.surface, self.restitution, CORNER_PUSH_LIMIT)
+                                       self.voxel_corners, self.surface, CORNER_STIFFNESS, CORNER_OFFSET,
+                                       CORNER_DAMPING, self.substep_dt)
 
 
-def convex_corners(boxes, covered=()) -> tuple:
+def convex_corners(boxes) -> tuple:
     """The terrain's convex corners: the voxel corners of the fixed terrain ``boxes`` (world units, on the
-    voxel grid) that touch exactly one of its voxels, none of the ``covered`` cells ((x, y) in voxels:
-    simulated voxels beside the terrain, whose surface such a corner is flush with, as BridgeWalker's
-    pillar tops are with its deck) and not the ground plane (the terrain's foot at each end of the world
-    is flush with the plane, and nothing comes at it from below; left in, it made candidate pairs of every
-    robot lying on the ground beside the terrain, and it moved calibrate's score by 0.002), (M, 2); and for
-    each the far ends of its two terrain edges, along the sides of that voxel, (M, 2, 2)."""
+    voxel grid) that touch exactly one of its voxels and are not on the ground plane (the terrain's foot at
+    each end of the world is flush with the plane, and nothing comes at it from below; left in, it made
+    candidate pairs of every robot lying on the ground beside the terrain, and it moved calibrate's score by
+    0.002), (M, 2); and for each the far ends of its two terrain edges, along the sides of that voxel,
+    (M, 2, 2).  BridgeWalker's pillar tops are among them: flush with the deck at rest, they stand above it
+    where it sags beside them, as EvoGym's fixed points of the bridge do."""
     def corners_of(cells):
         return [((cx + dx, cy + dy), (1 - 2 * dx, 1 - 2 * dy)) for cx, cy in cells for dx in (0, 1) for dy in (0, 1)]
     cells = {(cx, cy) for x0, y0, x1, y1 in boxes
@@ -503,9 +508,7 @@ def convex_corners(boxes, covered=()) -> tuple:
     touching = {}                         # grid corner -> directions towards the terrain voxels it touches
     for corner, towards in corners_of(cells):
         touching.setdefault(corner, []).append(towards)
-    flush = {corner for corner, _ in corners_of(covered)}
-    corners = sorted((c, towards[0]) for c, towards in touching.items()
-                     if len(towards) == 1 and c not in flush and c[1] > 0)
+    corners = sorted((c, towards[0]) for c, towards in touching.items() if len(towards) == 1 and c[1] > 0)
     at = np.array([c for c, _ in corners], dtype=float).reshape(-1, 2)
     sign = np.array([s for _, s in corners], dtype=float).reshape(-1, 2)
     ends = np.stack([at + sign * (1, 0), at + sign * (0, 1)], axis=1)
@@ -610,8 +613,7 @@ class World:
         self._limits = EdgeLimits([self.robot, *self.objects], self._n_dyn)
         self._limit_friction = LimitFriction(self._bodies, physics.friction_per_speed, self._substep_dt)
         self._self_contact = SelfContact(self.robot, physics.contact_restitution)
-        covered = [cell for soft in self.objects for cell in _cells(soft.mesh)]
-        self._terrain_corners = TerrainCorners(self.robot, convex_corners(terrain_boxes, covered), physics.contact_restitution)
+        self._terrain_corners = TerrainCorners(self.robot, convex_corners(terrain_boxes), self._substep_dt)
         self._friction_rows = np.array(self._friction_rows, dtype=np.int64)
         self._friction_mu = np.zeros(len(self._friction_rows))
         if self.objects:   # added last: a kinematic body is iterated with the dynamic ones, whose state rows come first
@@ -787,12 +789,6 @@ _space_step = _cp.cpSpaceStep
 
 def _floor_friction(arbiter, space, data) -> None:
     arbiter.friction = FLOOR_FRICTION
-
-
-def _cells(mesh: Mesh) -> list:
-    """(x, y) in voxels of the grid cells a mesh's voxels occupy at their initial positions."""
-    lower_left = mesh.points[mesh.voxels[:, 3]]                           # corner 3: bottom-left
-    return [tuple(c) for c in np.rint(lower_left / VOXEL).astype(int).tolist()]
 
 
 def libm(fn, x) -> np.ndarray:

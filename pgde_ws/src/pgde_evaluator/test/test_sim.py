@@ -286,17 +286,29 @@ def test_convex_corners_are_the_grid_corners_touching_one_terrain_voxel():
     assert corners[(2, 2)] == [[3, 2], [2, 1]]              # the upper step's top-left: right and down
     at, ends = sim.convex_corners([])
     assert at.shape == (0, 2) and ends.shape == (0, 2, 2)
-    at, _ = sim.convex_corners([(0.0, 0.0, 0.3, 0.1), (0.2, 0.1, 0.5, 0.2)], covered=[(5, 1)])   # a soft voxel
-    assert {tuple(c) for c in np.rint(at / sim.VOXEL).astype(int).tolist()} == {(0, 1), (2, 2)}
 
 
-def test_bridgewalkers_pillar_tops_are_not_corners():
-    """The pillars' tops are flush with the soft deck beside them; as corners they kicked a robot voxel
-    apart on the deck sagging beside a pillar (random body 200 of the stability sweep: strain 1.2)."""
+def test_bridgewalkers_pillar_tops_are_corners_and_tear_no_robot():
+    """The pillars' tops are flush with the deck at rest and stand above it where it sags beside them, as
+    EvoGym's fixed points of the bridge do: corners.  As corners pushed out at once (the contact before
+    EvoGym's penalty force, before that push was limited), they kicked a voxel of random body 200 of the
+    stability sweep apart on the deck sagging beside a pillar (strain 1.2); its episode, as bench_sim
+    --stability runs it, stays within EvoGym's travel limits."""
     env = gymnasium.make('pgde/BridgeWalker-v0', body=np.full((2, 2), H_ACT)).unwrapped
     env.reset(seed=0)
     corners = np.rint(env.sim._terrain_corners.corners / sim.VOXEL).astype(int).tolist()
-    assert corners == [[0, 5], [60, 5]]              # the tops of the world's two ends only
+    assert corners == [[0, 5], [1, 5], [5, 5], [6, 5], [10, 5], [11, 5], [18, 5], [19, 5], [29, 5], [30, 5],
+                       [46, 5], [47, 5], [58, 5], [60, 5]]      # the world's ends and every pillar's top
+    rng = np.random.default_rng(0)
+    body = [sample_random_body(rng) for _ in range(201)][200]
+    env = gymnasium.make('pgde/BridgeWalker-v0', body=body)
+    env.reset(seed=200)
+    env.action_space.seed(200)
+    worst, done = 0.0, False
+    while not done:
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        worst, done = max(worst, env.unwrapped.sim.max_strain()), terminated or truncated
+    assert worst < 0.3
 
 
 def _one_voxel_and_a_corner(corner):
@@ -306,7 +318,7 @@ def _one_voxel_and_a_corner(corner):
     soft = sim.SoftBody(mesh=mesh, sl=slice(0, len(mesh.points)), pinned=np.zeros(len(mesh.points), bool),
                         dyn_index=np.arange(len(mesh.points)))
     at = np.array([corner])
-    contact = sim.TerrainCorners(soft, (at, at[:, None, :] + [[(-0.1, 0.0), (0.0, -0.1)]]), restitution=0.5)
+    contact = sim.TerrainCorners(soft, (at, at[:, None, :] + [[(-0.1, 0.0), (0.0, -0.1)]]), substep_dt=5e-4)
     state = np.zeros((len(mesh.points), 4))
     state[:, :2] = mesh.points
     bottom = np.flatnonzero(np.isclose(mesh.points[:, 1], 0.0))
@@ -317,18 +329,27 @@ def _one_voxel_and_a_corner(corner):
 
 def test_a_terrain_corner_pushes_the_robot_voxel_off_through_the_edge_it_came_in_by():
     """The corner 0.005 from the voxel's right side and 0.008 above its bottom: the bottom edge, which the
-    corner's downward terrain edge crosses, goes up to it (not the nearer right side: the corner did not
-    come in there), and its velocity onto the corner reverses by the restitution."""
+    corner's downward terrain edge crosses, is pushed up (not the nearer right side: the corner did not come
+    in there) by EvoGym's penalty force, its speed onto the corner (1) adding to it through the damping;
+    half to each end, velocities only."""
     contact, state, bottom = _one_voxel_and_a_corner((0.095, 0.008))
     before = state.copy()
     assert contact.apply(state)
-    np.testing.assert_allclose(state[bottom, 1], 0.008)
-    np.testing.assert_allclose(state[bottom, 3], 0.5)
-    np.testing.assert_array_equal(state[bottom, 0], before[bottom, 0])
+    force = sim.CORNER_STIFFNESS * (sim.CORNER_OFFSET + 0.008) + sim.CORNER_DAMPING * 1.0
+    np.testing.assert_allclose(state[bottom, 3], -1.0 + 0.5 * force * 5e-4)
+    np.testing.assert_array_equal(state[bottom, :3], before[bottom, :3])
     top = np.setdiff1d(np.arange(len(state)), bottom)
     np.testing.assert_array_equal(state[top], before[top])
-    contact.prepare(state[:, :2])
-    assert not contact.apply(state)                                  # on the edge now: nothing inside
+
+
+def test_a_terrain_corner_never_pulls_an_edge_that_leaves_it():
+    """The damping takes off the force of an edge already leaving the corner fast, but never turns it into a
+    pull back onto the corner."""
+    contact, state, bottom = _one_voxel_and_a_corner((0.095, 0.008))
+    state[bottom, 3] = 1000.0                  # upwards, away from the corner: damping 140,000 > the spring's
+    before = state.copy()
+    assert contact.apply(state)
+    np.testing.assert_array_equal(state, before)
 
 
 def test_a_terrain_corner_is_a_candidate_within_a_steps_travel_of_a_voxel():
@@ -337,16 +358,6 @@ def test_a_terrain_corner_is_a_candidate_within_a_steps_travel_of_a_voxel():
     for x, candidate in ((0.1 + 0.9 * sim.STEP_TRAVEL, True), (0.1 + 1.1 * sim.STEP_TRAVEL, False)):
         contact, state, _ = _one_voxel_and_a_corner((x, 0.05))
         assert (len(contact.voxel) == 1) is candidate, x
-
-
-def test_a_terrain_corner_deep_in_a_voxel_is_pushed_out_over_several_substeps():
-    """0.03 deep (a third of a voxel): a tenth of a voxel a substep, not all at once (that tore voxels)."""
-    contact, state, bottom = _one_voxel_and_a_corner((0.095, 0.03))
-    assert contact.apply(state)
-    np.testing.assert_allclose(state[bottom, 1], sim.CORNER_PUSH_LIMIT)
-    for _ in range(2):
-        assert contact.apply(state)
-    np.testing.assert_allclose(state[bottom, 1], 0.03)
 
 
 def test_a_terrain_corner_holds_up_the_robot_voxel_over_it():
