@@ -294,8 +294,6 @@ def _push(block, hits, shares):
     adding up in that order)."""
     for group in range(3):
         share = shares[group]
-        if share == 0.0:
-            continue
         for h in range(len(hits)):
             row = int(hits[h, group])
             d, shove, nx, ny = share * hits[h, 3], share * hits[h, 4], hits[h, 5], hits[h, 6]
