@@ -15,11 +15,12 @@
 # the 2-core dev machine): GA, CDMEO and PGDE on the tuning seeds 100-104, 15 whole runs at budget 100, 2 at once,
 # took 1 h 49 min (8.5-16 min a run, the longer ones beside another bench): 1,500 evaluations, ~8.7 s of CPU each
 # with the generator's calls.  At that rate the 15,000 evaluations are ~36 core-hours, ~18 hours with 2 workers
-# (PlatformJumper-v0 is not timed; its episodes are 1000 steps, Pusher-v0's 500, and a fit is 12,000 steps whatever
-# the task.  UpStepper-v0's first 14 runs, 600-step episodes, 2026-12-22, 2 at once, sometimes beside a short
-# measurement of ours: 15-17 min each, ~6.5 s per evaluation.)  The host's speed varies: the bench's own first runs
-# (Pusher-v0, seed 0, 2 at once) took 22-25 min each later that day, while the VM's host took 30-40 % of its CPU (vmstat's
-# 'st'), so count on 18-36 hours.  Resumable: it is finished over several sittings.  (The estimates
+# (PlatformJumper-v0's runs are not timed; its episodes are 1000 steps, Pusher-v0's 500, and a fit is 12,000 steps
+# whatever the task; beside the bench, one of its evaluations took 0.73x an UpStepper-v0 one on 3 random bodies.
+# UpStepper-v0's first 14 runs, 600-step episodes, 2026-12-22, 2 at once on an AMD EPYC host: 15-17 min each,
+# ~6.5 s per evaluation; the next 18, 2026-12-23, on an Intel Xeon host: 11-13 min each.)  The host's speed
+# varies: the bench's own first runs (Pusher-v0, seed 0, 2 at once) took 22-25 min each later that day, while the
+# VM's host took 30-40 % of its CPU (vmstat's 'st'), so count on 18-36 hours.  Resumable: it is finished over several sittings.  (The estimates
 # before, 7.5-8.5 hours, scaled timings of random bodies and of runs on earlier simulators; not kept.)
 # NOT YET FIT TO TELL METHODS APART (docs/bench.md, "How repeatable one open-loop evaluation is"): on
 # UpStepper-v0 and PlatformJumper-v0 open-loop gaits stop at the first obstacle (a GA's population all at
