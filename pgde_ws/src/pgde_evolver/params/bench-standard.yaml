@@ -20,8 +20,9 @@
 # UpStepper-v0's first 14 runs, 600-step episodes, 2026-12-22, 2 at once on an AMD EPYC host: 15-17 min each,
 # ~6.5 s per evaluation; the next 18, 2026-12-23, on an Intel Xeon host: 11-13 min each.)  The host's speed
 # varies: the bench's own first runs (Pusher-v0, seed 0, 2 at once) took 22-25 min each later that day, while the
-# VM's host took 30-40 % of its CPU (vmstat's 'st'), so count on 18-36 hours.  Resumable: it is finished over several sittings.  (The estimates
-# before, 7.5-8.5 hours, scaled timings of random bodies and of runs on earlier simulators; not kept.)
+# VM's host took 30-40 % of its CPU (vmstat's 'st'), so count on 18-36 hours.  Resumable: it is finished over
+# several sittings.  (The estimates before, 7.5-8.5 hours, scaled timings of random bodies and of runs on
+# earlier simulators; not kept.)
 # NOT YET FIT TO TELL METHODS APART (docs/bench.md, "How repeatable one open-loop evaluation is"): on
 # UpStepper-v0 and PlatformJumper-v0 open-loop gaits stop at the first obstacle (a GA's population all at
 # ~1.5); the other medium and hard tasks of Table I are no better.  The evaluator's seed matters less since
