@@ -25,8 +25,11 @@ For every finished run it reports, over its generations g >= 1 (means over the g
 
 The regressor is rebuilt with the generator's own code and the generator settings the bench
 recorded in the bag, from the run's seed and recorded batches (the generator is deterministic
-given its inputs); its training loss is checked against the one the run recorded, so a wrong
-``--weights`` is an error, not a silent other regressor.  A run without diffusion offspring (GA,
+given its inputs); its training loss is checked against the one the run recorded (to 1e-5 relative; to 2e-2 for a run
+recorded on another kind of CPU, whose torch kernels round otherwise, and then the rebuilt regressor
+is the run's only nearly), so other generator code or settings are an error, not a silent other
+regressor.  The regressor does not depend on the prior's weights (only on its noise schedule):
+``--weights`` matters for ``--pull``'s samples.  A run without diffusion offspring (GA,
 random, CPPN-NEAT) trained no regressor: one is trained on its batches as the generator settings say
 (the defaults, or ``--generator``'s), a test on offspring that no regressor chose; its diffusion_rank
 is nan and its mutation_rank 0.5.
@@ -56,6 +59,14 @@ import numpy as np
 from .bag import read_run
 from .bench import generator_for
 from .bench_presets import GENERATOR_VERSION_KEY, generator_settings
+from .loop import cpu_kind
+
+# How close the rebuilt regressor's training loss must come to the recorded one, relative.  On the kind of CPU
+# the run was recorded on the generator repeats itself to the bit.  On another, torch's CPU kernels round
+# otherwise, and since each generation's regressor goes on from the one before, the difference grows over a
+# run: bench-standard's UpStepper-v0 runs of an AMD EPYC without AVX-512, rebuilt on a Xeon with it, end
+# 1.2e-3 to 5.1e-3 off (PGDE and CDMEO, seeds 0-1).  Then the rebuilt regressor is the run's only nearly.
+SAME_CPU_LOSS_RTOL, OTHER_CPU_LOSS_RTOL = 1e-5, 2e-2
 
 
 def _spearman(a, b) -> float:
@@ -121,6 +132,11 @@ def check_run(path, generators, overrides=()) -> dict | None:
     run, config, settings = finished
     s = config.settings
     generator = generators(settings)
+    recorded_on = {run.versions.get('cpu', '')} | {r.get('cpu', '') for r in run.resumes}
+    elsewhere = '' if recorded_on == {cpu_kind()} else ' and '.join(sorted(c or 'unrecorded' for c in recorded_on))
+    where = f'recorded on {elsewhere}' if elsewhere else 'recorded on this kind of CPU'
+    tolerance = OTHER_CPU_LOSS_RTOL if elsewhere else SAME_CPU_LOSS_RTOL
+    loss_error = 0.0
     rho_all, rho_mutation, nearest_all, nearest_mutation = [], [], [], []
     ranks, distances = {'diffusion': [], 'mutation': []}, {'diffusion': [], 'mutation': []}
     for summary, ok, fitness, history in _generations(run):
@@ -128,10 +144,12 @@ def check_run(path, generators, overrides=()) -> dict | None:
             reg, loss = generator.regressor_for(run.run_id, config.seed, history, s.label_mode,
                                                 config.binary_top_fraction)
             recorded = run.reports.get(summary.index, {}).get('regressor_loss', math.nan)
-            if not overrides and math.isfinite(recorded) and not math.isclose(loss, recorded, rel_tol=1e-5,
-                                                                              abs_tol=1e-9):
-                raise ValueError(f'{path}: generation {summary.index}: the rebuilt regressor\'s loss {loss:.6g} is '
-                                 f'not the recorded {recorded:.6g}: not the run\'s regressor (another --weights?)')
+            if not overrides and math.isfinite(recorded):
+                loss_error = max(loss_error, abs(loss - recorded) / max(abs(recorded), 1e-9))
+                if loss_error > tolerance:
+                    raise ValueError(f'{path}: generation {summary.index}: the rebuilt regressor\'s loss {loss:.6g} '
+                                     f'is not the recorded {recorded:.6g} (relative tolerance {tolerance:g}, '
+                                     f'{where}): not the run\'s regressor (other generator code or settings?)')
             with torch.no_grad():
                 pred = reg(encode([r.candidate.body for r in ok]), torch.zeros(len(ok), dtype=torch.long)).numpy()
             mutants = np.array([r.candidate.origin != 'diffusion' for r in ok])
@@ -153,6 +171,7 @@ def check_run(path, generators, overrides=()) -> dict | None:
         'nearest_rho': _mean(nearest_all), 'nearest_rho_mutation': _mean(nearest_mutation),
         'diffusion_distance': _mean(distances['diffusion']), 'mutation_distance': _mean(distances['mutation']),
         'n_diffusion': len(ranks['diffusion']), 'n_mutation': len(ranks['mutation']),
+        'loss_error': loss_error if not overrides else math.nan, 'recorded_on': elsewhere,
     }
 
 
@@ -227,6 +246,12 @@ def main(argv=None) -> int:
     for (task, method, settings), rs in sorted(groups.items()):
         print(f'{task:<22}{method:<18}{"mean":>5}' + ''.join(f'{_mean([r[c] for r in rs]):>24.3f}' for c in COLUMNS)
               + f'  {settings}')
+    elsewhere = [r for r in rows if r['recorded_on']]
+    if elsewhere and not args.generator:
+        print(f'(recorded on another kind of CPU than this {cpu_kind()}, so each regressor was rebuilt to within '
+              f'{OTHER_CPU_LOSS_RTOL:g} of its recorded loss, not {SAME_CPU_LOSS_RTOL:g}; largest relative error: '
+              + ', '.join(f'{r["method"]} seed {r["seed"]} {r["loss_error"]:.1e} ({r["recorded_on"]})'
+                          for r in elsewhere) + ')')
     if args.pull:
         pulls = [row for b in _bags(args.paths) for row in guidance_pull(b, generators, args.pull, args.generator)]
         names = ('guided_distance', 'guided_score', 'unguided_distance', 'unguided_score')

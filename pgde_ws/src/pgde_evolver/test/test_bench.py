@@ -295,6 +295,35 @@ def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
     assert 'unknown generator setting(s) nope' in capsys.readouterr().err
 
 
+def test_guidance_check_allows_float_drift_only_for_runs_of_another_cpu(tiny, capsys, monkeypatch):
+    from pgde_evolver import guidance_check
+    preset, out, weights = tiny
+    run_main(capsys, '--preset', preset, '--out', out, '--weights', weights)  # finished already if run in order
+    bag = out / 'Walker-v0' / 'pgde' / 'seed0.mcap'
+    generators = functools.partial(bench.generator_for, str(weights))
+
+    def drifted_by(drift):  # the run's regressor, its loss off by a relative `drift`, as another CPU's rounding
+        class Drifted:
+            def __init__(self, settings):
+                self.run_generator = generators(settings)
+
+            def regressor_for(self, *args):
+                reg, loss = self.run_generator.regressor_for(*args)
+                return reg, loss * (1 + drift)
+        return Drifted
+
+    exact = guidance_check.check_run(bag, generators)
+    assert exact['recorded_on'] == '' and exact['loss_error'] < guidance_check.SAME_CPU_LOSS_RTOL
+    with pytest.raises(ValueError, match='recorded on this kind of CPU.*not the run.s regressor'):
+        guidance_check.check_run(bag, drifted_by(1e-4))
+    recorded_cpu = read_run(bag).versions['cpu']
+    monkeypatch.setattr(guidance_check, 'cpu_kind', lambda: 'another CPU, no AVX-512')
+    drifted = guidance_check.check_run(bag, drifted_by(1e-4))
+    assert drifted['recorded_on'] == recorded_cpu and drifted['loss_error'] == pytest.approx(1e-4, rel=1e-2)
+    with pytest.raises(ValueError, match=f'relative tolerance 0.02, recorded on {re.escape(recorded_cpu)}'):
+        guidance_check.check_run(bag, drifted_by(0.1))  # other settings miss by more
+
+
 def test_guidance_pull_draws_guided_and_unguided_samples(tiny, monkeypatch):
     from pgde_evolver import guidance_check
     preset, out, weights = tiny
