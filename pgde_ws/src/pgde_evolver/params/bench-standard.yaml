@@ -19,7 +19,7 @@
 # whatever the task; beside the bench, one of its evaluations took 0.73x an UpStepper-v0 one on 3 random bodies.
 # UpStepper-v0's first 14 runs, 600-step episodes, 2026-12-22, 2 at once on an AMD EPYC host: 15-17 min each,
 # ~6.5 s per evaluation; the other 26, 2026-12-23, on an Intel Xeon host: 11-17 min each.  PlatformJumper-v0's
-# first 8 runs, 1000-step episodes, 2026-12-23, the Intel host, 2 at once: 17-23 min each, ~5.7 s per evaluation.)  The host's speed
+# first 10 runs, 1000-step episodes, 2026-12-23, the Intel host, 2 at once: 17-23 min each, ~5.7 s per evaluation.)  The host's speed
 # varies: the bench's own first runs (Pusher-v0, seed 0, 2 at once) took 22-25 min each later that day, while the
 # VM's host took 30-40 % of its CPU (vmstat's 'st'), so count on 18-36 hours.  Resumable: it is finished over
 # several sittings.  (The estimates before, 7.5-8.5 hours, scaled timings of random bodies and of runs on
