@@ -271,6 +271,18 @@ def plan(preset: dict, specs: Sequence[RunSpec], out: Path, weights: Optional[st
     return result
 
 
+class _Stopped(KeyboardInterrupt):
+    """SIGTERM (`kill PID`), taken as Ctrl-C is: a bench in the background of a script ignores SIGINT."""
+    signum = signal.SIGTERM
+
+
+def _stop_on_sigterm():
+    def stop(signum, frame):
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second one must not cut the pool's clean-up short
+        raise _Stopped
+    signal.signal(signal.SIGTERM, stop)
+
+
 def _leave_ctrl_c_to_the_bench():
     """A worker ignores SIGINT (a terminal's Ctrl-C reaches the whole process group): the bench process
     stops the pool and says so once; a stopped run's bag is continued the next time."""
@@ -387,6 +399,7 @@ def main(argv=None) -> int:
     workers = args.workers or preset.get('workers') or os.cpu_count() or 1
     out = Path(args.out)
     t0 = time.monotonic()
+    _stop_on_sigterm()
     try:
         if args.report_only:
             infos = []
@@ -398,10 +411,11 @@ def main(argv=None) -> int:
         # or (--on-ros) no evaluator is on the graph
         print(f'bench: cannot start: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
-    except KeyboardInterrupt:  # Ctrl-C: the runs' bags are closed or truncated, never lost
-        print('bench: interrupted; finished runs are kept, and the same command continues the others from '
-              'their bags', file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as stop:  # Ctrl-C or SIGTERM: the runs' bags are closed or truncated, never lost
+        signum = getattr(stop, 'signum', signal.SIGINT)
+        print(f'bench: interrupted ({signal.Signals(signum).name}); finished runs are kept, and the same command '
+              'continues the others from their bags', file=sys.stderr)
+        return 128 + signum
     wall = math.nan if args.report_only else time.monotonic() - t0
     from . import bench_report
     report_dir = Path(args.report_dir) if args.report_dir else out / 'report'

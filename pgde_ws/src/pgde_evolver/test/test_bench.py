@@ -475,9 +475,11 @@ def test_table_columns_come_from_the_preset_even_for_runs_shared_by_two_tables()
     assert bench_report._group_cells(preset, 'ablation', only_ga) == ([], [])
 
 
-def test_ctrl_c_stops_the_bench_and_the_same_command_continues(tmp_path):
-    """SIGINT to the bench's process group (Ctrl-C in a terminal) mid-bench: exit 130 with a message,
-    finished runs kept, and the same command finishes the rest to the bags of an uninterrupted bench."""
+@pytest.mark.parametrize('signum, to_group', [(signal.SIGINT, True), (signal.SIGTERM, False)], ids=['ctrl-c', 'kill'])
+def test_a_stop_signal_stops_the_bench_and_the_same_command_continues(tmp_path, signum, to_group):
+    """SIGINT to the bench's process group (Ctrl-C in a terminal), or SIGTERM to the bench alone (`kill PID`),
+    mid-bench: exit 128 + the signal with a message, finished runs kept, and the same command finishes the
+    rest to the bags of an uninterrupted bench."""
     preset = tmp_path / 'slow.yaml'
     # Long enough runs, one at a time, that the signal comes while the second of four runs is going
     preset.write_text(TINY.replace('default: 8', 'default: 14').replace('workers: 2', 'workers: 1'))
@@ -495,14 +497,14 @@ def test_ctrl_c_stops_the_bench_and_the_same_command_continues(tmp_path):
             if not line and proc.poll() is not None:
                 break
         assert '1/4 done' in line, line
-        os.killpg(proc.pid, signal.SIGINT)
+        (os.killpg if to_group else os.kill)(proc.pid, signum)
         stdout, stderr = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(10)
-    assert proc.returncode == 130, (stdout, stderr)
-    assert 'bench: interrupted; finished runs are kept' in stderr
+    assert proc.returncode == 128 + signum, (stdout, stderr)
+    assert f'bench: interrupted ({signum.name}); finished runs are kept' in stderr
     assert 'Traceback' not in stderr, stderr
 
     assert bench.main(argv + ['--out', str(out)]) == 0
