@@ -22,6 +22,7 @@ busy unless --workers says otherwise); everything else is the same, so are the b
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import multiprocessing
@@ -276,11 +277,17 @@ class _Stopped(KeyboardInterrupt):
     signum = signal.SIGTERM
 
 
-def _stop_on_sigterm():
+@contextlib.contextmanager
+def _sigterm_as_ctrl_c():
+    """While the runs go on, SIGTERM raises _Stopped; the handler before is restored after them."""
     def stop(signum, frame):
         signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second one must not cut the pool's clean-up short
         raise _Stopped
-    signal.signal(signal.SIGTERM, stop)
+    before = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
 
 
 def _leave_ctrl_c_to_the_bench():
@@ -399,14 +406,15 @@ def main(argv=None) -> int:
     workers = args.workers or preset.get('workers') or os.cpu_count() or 1
     out = Path(args.out)
     t0 = time.monotonic()
-    _stop_on_sigterm()
     try:
-        if args.report_only:
-            infos = []
-        elif args.on_ros:
-            infos, workers, _rate = run_bench_on_ros(preset, specs, out, args.workers, args.weights, args.discovery_wait)
-        else:
-            infos = run_bench(preset, specs, out, workers, args.weights)
+        with _sigterm_as_ctrl_c():
+            if args.report_only:
+                infos = []
+            elif args.on_ros:
+                infos, workers, _rate = run_bench_on_ros(preset, specs, out, args.workers, args.weights,
+                                                         args.discovery_wait)
+            else:
+                infos = run_bench(preset, specs, out, workers, args.weights)
     except (OSError, RuntimeError, ValueError) as exc:  # the generator prior is missing or does not load,
         # or (--on-ros) no evaluator is on the graph
         print(f'bench: cannot start: {" ".join(str(exc).split())}', file=sys.stderr)

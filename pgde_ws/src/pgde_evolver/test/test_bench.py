@@ -507,7 +507,9 @@ def test_a_stop_signal_stops_the_bench_and_the_same_command_continues(tmp_path, 
     assert f'bench: interrupted ({signum.name}); finished runs are kept' in stderr
     assert 'Traceback' not in stderr, stderr
 
+    before = signal.getsignal(signal.SIGTERM)
     assert bench.main(argv + ['--out', str(out)]) == 0
+    assert signal.getsignal(signal.SIGTERM) is before  # an in-process bench leaves its caller's handler
     assert bench.main(argv + ['--out', str(tmp_path / 'whole')]) == 0
     for method in ('ga', 'cppn-neat'):
         for seed in (0, 1):
