@@ -22,7 +22,6 @@ busy unless --workers says otherwise); everything else is the same, so are the b
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
 import multiprocessing
@@ -38,6 +37,7 @@ from typing import List, Optional, Sequence
 from .bench_presets import (GENERATOR_VERSION_KEY, PRESETS, SIMULATOR_VERSION_KEY, RunSpec, generator_settings,
                             load_preset, run_config, run_specs)
 from .config import METHODS, EvolutionConfig
+from .stop_signals import StopSignals
 
 # Parameters that name a run rather than define it: a bag differing only in these is the same run.
 NAMING_PARAMETERS = ('run_id', 'record_dir')
@@ -272,24 +272,6 @@ def plan(preset: dict, specs: Sequence[RunSpec], out: Path, weights: Optional[st
     return result
 
 
-class _Stopped(KeyboardInterrupt):
-    """SIGTERM (`kill PID`), taken as Ctrl-C is: a bench in the background of a script ignores SIGINT."""
-    signum = signal.SIGTERM
-
-
-@contextlib.contextmanager
-def _sigterm_as_ctrl_c():
-    """While the runs go on, SIGTERM raises _Stopped; the handler before is restored after them."""
-    def stop(signum, frame):
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second one must not cut the pool's clean-up short
-        raise _Stopped
-    before = signal.signal(signal.SIGTERM, stop)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, before)
-
-
 def _leave_ctrl_c_to_the_bench():
     """A worker ignores SIGINT (a terminal's Ctrl-C reaches the whole process group): the bench process
     stops the pool and says so once; a stopped run's bag is continued the next time."""
@@ -406,8 +388,9 @@ def main(argv=None) -> int:
     workers = args.workers or preset.get('workers') or os.cpu_count() or 1
     out = Path(args.out)
     t0 = time.monotonic()
+    stop = StopSignals()  # a bench in a script's background ignores SIGINT: `kill PID` stops it as Ctrl-C does
     try:
-        with _sigterm_as_ctrl_c():
+        with stop.installed():
             if args.report_only:
                 infos = []
             elif args.on_ros:
@@ -419,8 +402,8 @@ def main(argv=None) -> int:
         # or (--on-ros) no evaluator is on the graph
         print(f'bench: cannot start: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
-    except KeyboardInterrupt as stop:  # Ctrl-C or SIGTERM: the runs' bags are closed or truncated, never lost
-        signum = getattr(stop, 'signum', signal.SIGINT)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the runs' bags are closed or truncated, never lost
+        signum = stop.signum or signal.SIGINT
         print(f'bench: interrupted ({signal.Signals(signum).name}); finished runs are kept, and the same command '
               'continues the others from their bags', file=sys.stderr)
         return 128 + signum

@@ -42,6 +42,7 @@ from .bag import read_run
 from .loop import default_run_id, run_evolution
 from .recording import BagRecorder, default_bag_path, resumed_bag_path
 from .ros_clients import EvaluatorPool, GeneratorClient
+from .stop_signals import StopSignals
 
 DEFAULT_NAMESPACE = '/pgde'
 
@@ -80,46 +81,6 @@ def ros_value(value) -> str:
     if isinstance(value, bool):
         return 'true' if value else 'false'
     return repr(value) if isinstance(value, float) else str(value)
-
-
-class StopSignals:
-    """SIGINT and SIGTERM raise KeyboardInterrupt in the main thread, except inside ``held()``:
-    there the signal waits until the block ends, so a bag write is never torn.  Once a stop has
-    begun (``stopping()``), further signals are only noted: the clean-up is bounded and finishes."""
-
-    def __init__(self):
-        self.signum: Optional[int] = None
-        self._depth = 0
-        self._pending = False
-        self._stopping = False
-
-    def install(self) -> 'StopSignals':
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self._handle)
-        return self
-
-    def _handle(self, signum, _frame):
-        if self._stopping:
-            return
-        self.signum = signum
-        if self._depth:
-            self._pending = True
-        else:
-            raise KeyboardInterrupt
-
-    def stopping(self):
-        self._stopping = True
-
-    @contextlib.contextmanager
-    def held(self):
-        self._depth += 1
-        try:
-            yield
-        finally:
-            self._depth -= 1
-            if not self._depth and self._pending and not self._stopping:
-                self._pending = False
-                raise KeyboardInterrupt
 
 
 class EvolverNode(Node):
@@ -327,7 +288,11 @@ def main(args=None):
         return 0
     # Our own SIGINT/SIGTERM handling: rclpy's would invalidate the context under the running loop.
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop = StopSignals().install()
+    with StopSignals().installed() as stop:
+        return _run_node(stop)
+
+
+def _run_node(stop: StopSignals) -> int:
     try:
         node = EvolverNode()
     except ParameterError as exc:
@@ -342,7 +307,6 @@ def main(args=None):
     try:
         node.run(hold_signals=stop.held)
     except KeyboardInterrupt:
-        stop.stopping()
         signum = stop.signum or signal.SIGINT
         print('evolver: ' + node.interrupted_text(signum).replace('\n', '\nevolver: '), file=sys.stderr, flush=True)
         code = 128 + signum
