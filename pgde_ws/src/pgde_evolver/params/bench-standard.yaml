@@ -15,13 +15,14 @@
 # the 2-core dev machine): GA, CDMEO and PGDE on the tuning seeds 100-104, 15 whole runs at budget 100, 2 at once,
 # took 1 h 49 min (8.5-16 min a run, the longer ones beside another bench): 1,500 evaluations, ~8.7 s of CPU each
 # with the generator's calls.  At that rate the 15,000 evaluations are ~36 core-hours, ~18 hours with 2 workers
-# (PlatformJumper-v0's runs are not timed; its episodes are 1000 steps, Pusher-v0's 500, and a fit is 12,000 steps
-# whatever the task; beside the bench, one of its evaluations took 0.73x an UpStepper-v0 one on 3 random bodies.
+# (PlatformJumper-v0's episodes are 1000 steps, Pusher-v0's 500, and a fit is 12,000 steps whatever the task.
 # UpStepper-v0's first 14 runs, 600-step episodes, 2026-12-22, 2 at once on an AMD EPYC host: 15-17 min each,
 # ~6.5 s per evaluation; the other 26, 2026-12-23, on an Intel Xeon host: 11-17 min each.  PlatformJumper-v0's
-# first 10 runs, 1000-step episodes, 2026-12-23, the Intel host, 2 at once: 17-23 min each, ~5.7 s per evaluation.)  The host's speed
+# 25 runs, 1000-step episodes, 2026-12-23, the Intel host, 2 at once: 17-30 min each, ~5.7 s per evaluation; 40 min
+# on an AMD EPYC host beside another bench.)  The whole preset, finished 2026-12-23: the 105 runs' own wall times sum
+# to 29 h 51 min, about 15 hours with 2 at once.  The host's speed
 # varies: the bench's own first runs (Pusher-v0, seed 0, 2 at once) took 22-25 min each later that day, while the
-# VM's host took 30-40 % of its CPU (vmstat's 'st'), so count on 18-36 hours.  Resumable: it is finished over
+# VM's host took 30-40 % of its CPU (vmstat's 'st'), so count on 15-36 hours.  Resumable: it is finished over
 # several sittings.  (The estimates before, 7.5-8.5 hours, scaled timings of random bodies and of runs on
 # earlier simulators; not kept.)
 # NOT YET FIT TO TELL METHODS APART (docs/bench.md, "How repeatable one open-loop evaluation is"): on
