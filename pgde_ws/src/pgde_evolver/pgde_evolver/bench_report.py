@@ -64,6 +64,7 @@ class RunRecord:
     init_best: float = math.nan  # best of the initial population (the same for every method of a seed)
     best_origin: str = ''       # operator that made the final best body: init, mutation, diffusion, random, cppn
     new_best: Dict[str, int] = field(default_factory=dict)  # offspring that raised the best-so-far, by origin
+    n_d: float = math.nan       # diffusion offspring a generation (N_d as allocated), mean over generations >= 1
     confidence: float = math.nan  # mean over generations of the generator's mean confidence (eq. 6)
     regressor_loss: float = math.nan  # mean over generations of the regressor's loss (eq. 4)
     generator_failures: int = 0
@@ -109,6 +110,7 @@ def record_of(bag: Path) -> Optional[RunRecord]:
                      budget=int(contents.parameters.get('budget', s[-1].budget)),
                      failed=sum(not r.ok for r in results), init_best=float(s[0].best_fitness),
                      best_origin=s[-1].best.origin if s[-1].best is not None else '', new_best=new_best,
+                     n_d=float(np.mean([g.n_d for g in s[1:]])) if len(s) > 1 else math.nan,
                      confidence=mean_of('mean_confidence'), regressor_loss=mean_of('regressor_loss'),
                      generator_failures=sum(1 for x in reports if x.get('failed')),
                      simulator=contents.versions.get(SIMULATOR_VERSION_KEY, ''),
@@ -182,8 +184,8 @@ def seeds_table(records, tasks, labels) -> str:
 
 def diagnostics_table(records, tasks, labels) -> str:
     """Per task and method, over seeds: where the best bodies came from, and the generator's figures."""
-    lines = ['| Task | Method | final best made by | new-best offspring by origin | mean confidence | '
-             'regressor loss | generator failures |', '|---|---|---|---|---:|---:|---:|']
+    lines = ['| Task | Method | final best made by | new-best offspring by origin | N_d a generation | '
+             'mean confidence | regressor loss | generator failures |', '|---|---|---|---|---:|---:|---:|---:|']
     for task in tasks:
         for m in labels:
             recs = [records[k] for k in sorted(records) if k[0] == task and k[1] == m]
@@ -201,6 +203,7 @@ def diagnostics_table(records, tasks, labels) -> str:
 
             lines.append(f'| {task} | {_title(m)} | ' + ', '.join(f'{o} {n}' for o, n in sorted(origins.items()))
                          + ' | ' + (', '.join(f'{o} {n}' for o, n in sorted(gains.items())) or 'none')
+                         + f' | {mean([r.n_d for r in recs], 1)}'
                          + f' | {mean([r.confidence for r in recs], 3)} | {mean([r.regressor_loss for r in recs], 4)}'
                          + f' | {sum(r.generator_failures for r in recs)} |')
     return '\n'.join(lines)
@@ -656,6 +659,8 @@ def write_report(out: Path, preset: dict, specs, report_dir: Path, command: str 
     md += ['## Search diagnostics (summed over seeds)', '',
            '"final best made by": the operator that made each run\'s final best body; "new-best offspring": '
            'offspring (after the initial population) that raised the run\'s best-so-far fitness, by operator; '
+           '"N_d a generation": the diffusion offspring a generation asked for (the ratio\'s allocation, eq. 12), '
+           'mean over generations 1 onwards and over seeds; '
            'confidence (eq. 6) and regressor loss (eq. 4): the generator\'s reports, mean over generations.', '',
            diagnostics_table(records, order, labels), '']
     md += ['## Per seed (best fitness of each run)', '',

@@ -89,10 +89,13 @@ def test_tiny_bench_writes_tables_plots_json_then_resumes_nothing(tiny, capsys):
     mean = np.mean(summary['Walker-v0']['ga'])
     assert f'{mean:.2f}(' in row
     diag = next(l for l in tables.splitlines() if l.startswith('| Walker-v0 | PGDE |') and 'confidence' not in l
-                and l.count('|') == 8)
-    assert diag.split('|')[-2].strip() == '0'  # no generator failures; GA has no generator figures:
-    assert next(l for l in tables.splitlines() if l.startswith('| Walker-v0 | GA |') and l.count('|') == 8) \
-        .split('|')[5].strip() == '-'
+                and l.count('|') == 9)
+    assert diag.split('|')[-2].strip() == '0'  # no generator failures
+    n_d = [g.n_d for seed in range(2) for g in read_run(out / 'Walker-v0' / 'pgde' / f'seed{seed}.mcap').summaries[1:]]
+    assert diag.split('|')[5].strip() == f'{np.mean(n_d):.1f}'  # N_d a generation, from the bags
+    ga_diag = next(l for l in tables.splitlines() if l.startswith('| Walker-v0 | GA |') and l.count('|') == 9)
+    assert ga_diag.split('|')[5].strip() == '0.0'  # GA makes no diffusion offspring and has no generator figures:
+    assert ga_diag.split('|')[6].strip() == '-'
     for name in ('curves_Walker-v0.png', 'pm_Walker-v0.png', 'bodies_Walker-v0.png'):
         assert is_png(out / 'report' / name)
 
