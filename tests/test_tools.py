@@ -269,3 +269,25 @@ def test_reevaluate_bests_evaluates_each_final_best_again_at_another_seed(tmp_pa
     assert run['again'] == 1.5 and result['methods']['pgde'] == {'n': 1, 'recorded': run['fitness'], 'again': 1.5}
     with pytest.raises(ValueError, match='no finished run'):
         tool.reevaluate(tmp_path, 'Walker-v0')
+
+
+def test_compare_runs_follows_two_benches_evaluation_by_evaluation(tmp_path, capsys):
+    # the same bag on both sides: never parts, every fitness equal; another run under the same name parts at once
+    import shutil
+    compare_runs = load_tool('compare_runs')
+    bags = TOOLS.parent / 'docs/results/tuning-screened-elite/bags/Pusher-v0/pgde'
+    for side, seeds in (('before', (100, 101)), ('after', (100, 102))):
+        (tmp_path / side / 'Pusher-v0' / 'pgde').mkdir(parents=True)
+        for name, seed in zip((100, 101), seeds):
+            shutil.copy(bags / f'seed{seed}.mcap', tmp_path / side / 'Pusher-v0' / 'pgde' / f'seed{name}.mcap')
+    result = compare_runs.compare(tmp_path / 'before', tmp_path / 'after', 'Pusher-v0')
+    same, other = result['runs']
+    assert (same['seed'], same['parted_at'], same['moved'], same['largest_move']) == (100, None, 0, 0.0)
+    assert same['equal_to_the_bit'] == same['same_bodies'] == same['evaluations'] == 100
+    assert other['seed'] == 101 and other['parted_at'] == other['same_bodies'] == 0  # another initial population
+    assert result['never_parted'] == 1 and result['same_final_best'] == 1 and result['evaluations_moved'] == 0
+    assert compare_runs.main([str(tmp_path / 'before'), str(tmp_path / 'after'), '--task', 'Pusher-v0', '--json']) == 0
+    assert json.loads(capsys.readouterr().out.splitlines()[-1]) == result
+    # nothing finished under both: a clear error, exit 2
+    assert compare_runs.main([str(tmp_path / 'before'), str(tmp_path / 'after'), '--task', 'Walker-v0']) == 2
+    assert 'no run of Walker-v0 finished under both' in capsys.readouterr().err
