@@ -24,7 +24,8 @@
 # varies: the bench's own first runs (Pusher-v0, seed 0, 2 at once) took 22-25 min each later that day, while the
 # VM's host took 30-40 % of its CPU (vmstat's 'st'), so count on 15-36 hours.  Resumable: it is finished over
 # several sittings.  (The estimates before, 7.5-8.5 hours, scaled timings of random bodies and of runs on
-# earlier simulators; not kept.)
+# earlier simulators; not kept.)  Pusher-v0's 40 runs, made again on the present simulator on 2026-12-24 on an
+# AMD EPYC host with AVX-512, 2 at once: 4.2-7.0 min each, 1 h 37 min in all (the 105 runs now sum to 22 h 39 min).
 # NOT YET FIT TO TELL METHODS APART (docs/bench.md, "How repeatable one open-loop evaluation is"): on
 # UpStepper-v0 and PlatformJumper-v0 open-loop gaits stop at the first obstacle (a GA's population all at
 # ~1.5); the other medium and hard tasks of Table I are no better.  The evaluator's seed matters less since
