@@ -291,3 +291,7 @@ def test_compare_runs_follows_two_benches_evaluation_by_evaluation(tmp_path, cap
     # nothing finished under both: a clear error, exit 2
     assert compare_runs.main([str(tmp_path / 'before'), str(tmp_path / 'after'), '--task', 'Walker-v0']) == 2
     assert 'no run of Walker-v0 finished under both' in capsys.readouterr().err
+    # a file that is not a bag: a clear error naming it, exit 2
+    (tmp_path / 'after' / 'Pusher-v0' / 'pgde' / 'seed102.mcap').write_bytes(b'not an mcap file')
+    assert compare_runs.main([str(tmp_path / 'before'), str(tmp_path / 'after'), '--task', 'Pusher-v0']) == 2
+    assert 'seed102.mcap' in capsys.readouterr().err

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pgde_evolver.bag import BagError
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))   # the sibling tool, also when loaded by path (tests)
 from reevaluate_bests import finished_bags  # noqa: E402
 
@@ -71,7 +73,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         result = compare(args.before, args.after, args.task)
-    except ValueError as error:
+    except (ValueError, BagError) as error:   # nothing to compare, or a bag that is not one
         print(f'compare_runs: {error}', file=sys.stderr)
         return 2
     print(f'{args.task}: {args.before} (before) against {args.after} (after), evaluation by evaluation')
