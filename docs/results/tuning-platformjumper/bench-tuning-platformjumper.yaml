@@ -10,5 +10,8 @@ evaluator: {mode: open_loop, steps: 12000}
 evolution: {population_size: 10, offspring_per_generation: 10}
 workers: 2
 comparison: {tasks: [PlatformJumper-v0], methods: [cdmeo, pgde]}
-ablation: {tasks: [PlatformJumper-v0], methods: [pgde-no-conf, pgde-fixed-ratio, pgde-binary, pgde]}
+# Table II's ablations (PGDE less one part) and, since 2026-12-24, CDMEO plus one of PGDE's parts
+# (cdmeo-adaptive-ratio, cdmeo-conf, cdmeo-soft-pref; config.py METHODS).
+ablation: {tasks: [PlatformJumper-v0], methods: [pgde-no-conf, pgde-fixed-ratio, pgde-binary, pgde,
+                                                 cdmeo-adaptive-ratio, cdmeo-conf, cdmeo-soft-pref, cdmeo]}
 generator: {lam: 150.0, regressor_batches: 3, start_from: elite, start_t: 5}

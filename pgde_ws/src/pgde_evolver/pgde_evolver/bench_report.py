@@ -48,7 +48,9 @@ PM_PLOT_OFFSET = 0.01
 METRICS = {'best': 'final best fitness', 'auc': 'area under the best-so-far curve / budget'}
 TITLES = {'random': 'Random', 'ga': 'GA', 'cppn-neat': 'CPPN-NEAT', 'cdmeo': 'CDMEO', 'pgde': 'PGDE',
           'pgde-no-conf': 'PGDE w/o Conf.',
-          'pgde-fixed-ratio': 'PGDE w/o Adaptive Ratio', 'pgde-binary': 'PGDE w/o Soft Pref.'}
+          'pgde-fixed-ratio': 'PGDE w/o Adaptive Ratio', 'pgde-binary': 'PGDE w/o Soft Pref.',
+          'cdmeo-adaptive-ratio': 'CDMEO + Adaptive Ratio', 'cdmeo-conf': 'CDMEO + Conf.',
+          'cdmeo-soft-pref': 'CDMEO + Soft Pref.'}
 
 
 @dataclass

@@ -55,6 +55,13 @@ METHODS: Dict[str, MethodSettings] = {
     'pgde-no-conf': MethodSettings('PGDE without confidence scaling (lambda_t = lambda)', use_confidence=False),
     'pgde-fixed-ratio': MethodSettings('PGDE without the adaptive ratio (p_m fixed at p_m0)', adaptive=False),
     'pgde-binary': MethodSettings('PGDE without soft preferences (binary labels)', label_mode='binary'),
+    # CDMEO with one of PGDE's three parts: whether a part helps only together with another one
+    # (docs/bench.md, "Making PGDE work", PlatformJumper-v0). Not in the paper's tables.
+    'cdmeo-adaptive-ratio': MethodSettings('CDMEO with the adaptive ratio (eq. 11)',
+                                           label_mode='binary', use_confidence=False),
+    'cdmeo-conf': MethodSettings('CDMEO with confidence-scaled guidance (eq. 8)', adaptive=False,
+                                 label_mode='binary'),
+    'cdmeo-soft-pref': MethodSettings('CDMEO with soft preferences (eq. 1)', adaptive=False, use_confidence=False),
 }
 
 # Constants of the loop that are not run parameters (one place, documented).

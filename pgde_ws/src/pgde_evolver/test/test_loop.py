@@ -108,7 +108,9 @@ def test_random_never_mutates_nor_generates(fakes):
 
 @pytest.mark.parametrize('method, label_mode, use_confidence, adaptive', [
     ('pgde', 'soft', True, True), ('cdmeo', 'binary', False, False), ('pgde-no-conf', 'soft', False, True),
-    ('pgde-fixed-ratio', 'soft', True, False), ('pgde-binary', 'binary', True, True)])
+    ('pgde-fixed-ratio', 'soft', True, False), ('pgde-binary', 'binary', True, True),
+    ('cdmeo-adaptive-ratio', 'binary', False, True), ('cdmeo-conf', 'binary', True, False),
+    ('cdmeo-soft-pref', 'soft', False, False)])
 def test_method_table_reaches_the_generator(fakes, method, label_mode, use_confidence, adaptive):
     _, result, _, gen = run(fakes, method=method, budget=100, seed=4)
     assert gen.calls and all(c['label_mode'] == label_mode and c['use_confidence'] is use_confidence
