@@ -16,6 +16,8 @@
 # CPU per evaluation, about 2.3x the estimate: the 9 runs are ~2.2 hours on 2 workers.
 # The whole bench (2026-12-21, sha256:e5ecc3b36cf9d856, an AMD EPYC host, 2 workers): 37-53 min a run two at
 # once, 25 min alone, 6 h 9 min of runs summed: ~3 hours on 2 workers there (docs/results/bench-ppo-small/).
+# Made again (2026-12-24, sha256:10e1dc648043a630, an AMD EPYC host with AVX-512, 2 workers): 9.1-10.2 min a
+# run two at once, 1 h 27 min of runs summed, 48 min for the whole bench (docs/results/bench-ppo-small/).
 seeds: [0, 1, 2]
 budget: {default: 40}
 evaluator: {mode: ppo, steps: 50000}
