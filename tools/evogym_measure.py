@@ -5,6 +5,7 @@ Runs in its own interpreter with EvoGym installed, never in the project's venv (
 exist for CPython 3.7-3.10 only):
 
     python3.10 -m venv /tmp/evogym-venv && /tmp/evogym-venv/bin/pip install evogym==2.0.0
+    /tmp/evogym-venv/bin/pip install pymunk==7.4.0 'numba<0.62' numpy==1.26.4   # for ``fit`` only (below)
     /tmp/evogym-venv/bin/python tools/evogym_measure.py episodes Walker-v0 --bodies 60 --seed 1001 --out dev.json
     /tmp/evogym-venv/bin/python tools/evogym_measure.py free-turn
 
@@ -210,8 +211,10 @@ def gaits_of_file(args):
 def fit(args):
     """The bodies of a file under our own open-loop evaluator with EvoGym's env in place of ours: the
     fitness that EvoGym would give the runs' bodies.  pgde_evaluator.open_loop is imported from the
-    project's sources (it needs only numpy, gymnasium and pgde_core's morphology) and runs unchanged; only
-    the env it makes is EvoGym's, each evaluation with its run's own seed and steps."""
+    project's sources and runs unchanged; only the env it makes is EvoGym's, each evaluation with its run's
+    own seed and steps.  It imports pgde_evaluator.sim for ``libm`` (the platform-independent sin), so this
+    venv needs pymunk and numba as well (installed beside EvoGym's numpy 1.26: the docstring's second pip
+    line); none of our physics runs here."""
     src = Path(__file__).resolve().parents[1] / 'pgde_ws/src'
     sys.path[:0] = [str(src / 'pgde_core'), str(src / 'pgde_evaluator')]
     import gymnasium as gym
