@@ -11,6 +11,17 @@ def send(signum):
     os.kill(os.getpid(), signum)  # delivered to the main thread before os.kill returns to Python code
 
 
+@pytest.fixture(autouse=True)
+def handlers_as_in_a_terminal():
+    """Each test starts from Python's own handlers, also where the suite runs as a script's background job
+    (SIGINT ignored on entry, which StopSignals rightly keeps ignored), and leaves the runner's as they were."""
+    before = {signal.SIGINT: signal.signal(signal.SIGINT, signal.default_int_handler),
+              signal.SIGTERM: signal.signal(signal.SIGTERM, signal.SIG_DFL)}
+    yield
+    for sig, handler in before.items():
+        signal.signal(sig, handler)
+
+
 @pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_raises_keyboard_interrupt_and_later_ones_are_only_noted(signum):
     stop = StopSignals()
