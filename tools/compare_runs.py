@@ -48,13 +48,11 @@ def compare_run(before, after) -> dict:
 
 
 def compare(before_out: Path, after_out: Path, task: str) -> dict:
-    before = {bag.relative_to(before_out): contents for bag, contents in finished_bags(before_out, task)}
+    before = {(method, seed): contents for _, method, seed, contents in finished_bags(before_out, task)}
     runs = []
-    for bag, contents in finished_bags(after_out, task):
-        key = bag.relative_to(after_out)
-        if key in before:
-            runs.append({'method': bag.parent.name, 'seed': int(bag.stem[len('seed'):]),
-                         **compare_run(before[key], contents)})
+    for _, method, seed, contents in finished_bags(after_out, task):
+        if (method, seed) in before:
+            runs.append({'method': method, 'seed': seed, **compare_run(before[method, seed], contents)})
     if not runs:
         raise ValueError(f'no run of {task} finished under both {before_out} and {after_out}')
     evaluations = sum(r['same_bodies'] for r in runs)

@@ -38,23 +38,25 @@ def evaluate_again(body, task: str, mode: str, steps: int, eval_seed: int) -> fl
 
 
 def finished_bags(bench_out: Path, task: str):
-    """(bag path, its BagContents) of each finished run of ``task`` under a bench's ``--out``, in path order."""
+    """(bag path, method, seed, its BagContents) of each finished run of ``task`` under a bench's ``--out``
+    (``<task>/<method>/seed<k>.mcap``), in path order."""
     for bag in sorted((bench_out / task).glob('*/seed*.mcap')):
-        if not bag.stem[len('seed'):].isdigit():    # seed<k>.resume<n>.mcap: an interrupted resume's file
+        seed = bag.stem[len('seed'):]
+        if not seed.isdigit():    # seed<k>.resume<n>.mcap: an interrupted resume's file
             continue
         contents = read_run(bag)
         last = contents.summaries[-1] if contents.summaries else None
         if last is None or last.best is None or last.evaluations_used < int(contents.parameters['budget']):
             continue
-        yield bag, contents
+        yield bag, bag.parent.name, int(seed), contents
 
 
 def finished_runs(bench_out: Path, task: str):
     """(method, seed, final best Candidate, its fitness, evaluator mode, steps) of each finished run of ``task``."""
-    for bag, contents in finished_bags(bench_out, task):
+    for _, method, seed, contents in finished_bags(bench_out, task):
         last = contents.summaries[-1]
         mode, steps = contents.versions['bench_evaluator'].split()[:2]
-        yield bag.parent.name, int(bag.stem[len('seed'):]), last.best, float(last.best_fitness), mode, int(steps)
+        yield method, seed, last.best, float(last.best_fitness), mode, int(steps)
 
 
 def reevaluate(bench_out: Path, task: str, workers: int = 1) -> dict:
