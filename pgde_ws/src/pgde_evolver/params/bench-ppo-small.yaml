@@ -18,6 +18,8 @@
 # once, 25 min alone, 6 h 9 min of runs summed: ~3 hours on 2 workers there (docs/results/bench-ppo-small/).
 # Made again (2026-12-24, sha256:10e1dc648043a630, an AMD EPYC host with AVX-512, 2 workers): 9.1-10.2 min a
 # run two at once, 1 h 27 min of runs summed, 48 min for the whole bench (docs/results/bench-ppo-small/).
+# Seeds 3 and 4 (`--seeds 3 4`, so that 5 runs a side can give p < 0.05; committed there too): 6 runs, 11.8-11.9 min a
+# run two at once with the cores to themselves on that host, about 36 min on 2 workers.
 seeds: [0, 1, 2]
 budget: {default: 40}
 evaluator: {mode: ppo, steps: 50000}
