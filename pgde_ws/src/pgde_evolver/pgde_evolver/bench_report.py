@@ -248,6 +248,18 @@ def orderings(records, tasks, metric) -> Dict[str, Dict[str, bench_stats.Compari
     return result
 
 
+def orderings_over_tasks(records, tasks, metric) -> Dict[str, bench_stats.PooledComparison]:
+    """{'pgde>=cdmeo': PooledComparison, ...}: each link of ORDER whose two methods ran on two or more of
+    ``tasks``, tested over those tasks together (bench_stats.compare_over_tasks)."""
+    result = {}
+    for a, b in zip(ORDER, ORDER[1:]):
+        pairs = [(va, vb) for va, vb in ((_values(records, task, a, metric), _values(records, task, b, metric))
+                                         for task in tasks) if len(va) >= 2 and len(vb) >= 2]
+        if len(pairs) >= 2:
+            result[_link(a, b)] = bench_stats.compare_over_tasks(pairs)
+    return result
+
+
 def _chain_verdict(links: Dict[str, bench_stats.Comparison]) -> str:
     """The whole chain holds when every link holds; holds, not significant when every mean is in order."""
     if len(links) < len(ORDER) - 1:
@@ -264,18 +276,28 @@ def _fmt_comparison(c: bench_stats.Comparison) -> str:
     return f'{c.verdict} ({c.difference:+.2f}, {p})'
 
 
+def _fmt_pooled(c: bench_stats.PooledComparison) -> str:
+    return f'{c.verdict} ({c.tasks_ahead} of {c.tasks} tasks ahead, p={c.p_value:.3f})'
+
+
 def ordering_check(records, tasks, metric='best') -> str:
-    """Per task: does mean(pgde) >= mean(cdmeo) >= mean(ga) >= mean(random) hold, and is each link significant?"""
+    """Per task: does mean(pgde) >= mean(cdmeo) >= mean(ga) >= mean(random) hold, and is each link significant?
+    Then, where a link ran on two or more tasks, the same link over those tasks together."""
     lines = ['| Task | ' + ' | '.join(f'{_title(a)} >= {_title(b)}' for a, b in zip(ORDER, ORDER[1:]))
              + ' | whole chain |', '|---|' + ':---:|' * len(ORDER)]
     for task, links in orderings(records, tasks, metric).items():
         cells = [_fmt_comparison(links[_link(a, b)]) if _link(a, b) in links else '-' for a, b in zip(ORDER, ORDER[1:])]
         lines.append(f'| {task} | ' + ' | '.join(cells) + f' | {_chain_verdict(links)} |')
+    pooled = orderings_over_tasks(records, tasks, metric)
+    if pooled:
+        cells = [_fmt_pooled(pooled[_link(a, b)]) if _link(a, b) in pooled else '-' for a, b in zip(ORDER, ORDER[1:])]
+        lines.append('| all tasks, stratified | ' + ' | '.join(cells) + f' | {_chain_verdict(pooled)} |')
     return '\n'.join(lines)
 
 
 def statistics_json(records, groups) -> dict:
-    """statistics.json: {'settings', 'tasks': {task: {method: {metric: Summary}}}, 'ordering': {metric: ...}}.
+    """statistics.json: {'settings', 'tasks': {task: {method: {metric: Summary}}}, 'ordering': {metric: ...},
+    'ordering_over_tasks': {metric: {link: PooledComparison}}}.
 
     ``groups``: {'comparison' | 'ablation': (tasks, methods)} of the tables that the bench ran."""
     tasks = {}
@@ -288,11 +310,15 @@ def statistics_json(records, groups) -> dict:
     return {'settings': {'bootstrap': 'percentile', 'resamples': bench_stats.BOOTSTRAP_RESAMPLES,
                          'seed': bench_stats.BOOTSTRAP_SEED, 'confidence': bench_stats.CONFIDENCE,
                          'test': 'one-sided Mann-Whitney U, exact', 'significance': bench_stats.SIGNIFICANCE,
+                         'test_over_tasks': 'one-sided, stratified by task: the sum of U, exact',
                          'metrics': METRICS},
             'tasks': tasks,
             'ordering': {metric: {task: {link: dataclasses.asdict(c) for link, c in links.items()}
                                   for task, links in orderings(records, comparison_tasks, metric).items()}
-                         for metric in METRICS}}
+                         for metric in METRICS},
+            'ordering_over_tasks': {metric: {link: dataclasses.asdict(c) for link, c in
+                                             orderings_over_tasks(records, comparison_tasks, metric).items()}
+                                    for metric in METRICS}}
 
 
 def _finite_or_none(value):
@@ -321,7 +347,11 @@ ORDERING_NOTE = (
     'means and p. With n seeds on each side the smallest possible p is 1/C(2n, n): 1/252 = 0.004 for 5 vs 5, '
     '1/20 = 0.05 for 3 vs 3 (so 3 seeds can never be significant). The whole chain: "holds" when every link '
     'holds, "holds, not significant" when every mean is in order, else "does not hold"; "-" where a method '
-    'did not run. No correction for the three tests per task.')
+    'did not run. No correction for the three tests per task. "all tasks, stratified": each link over every '
+    'task it ran on, as one test stratified by task (the sum over tasks of U, against its exact distribution '
+    'when the runs are split at random within each task; fitness scales of different tasks do not mix); '
+    '"holds" there = the left method\'s runs are the larger ones more often than not over those tasks and '
+    f'p < {bench_stats.SIGNIFICANCE}; in brackets the tasks where the left mean is at least the right one.')
 
 
 # ---------------------------------------------------------------------------------------------

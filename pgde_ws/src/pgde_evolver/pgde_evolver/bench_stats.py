@@ -8,12 +8,18 @@ area under the best-so-far curve, and the ordering verdicts of the report (bench
   methods whose runs never improved on their seeds' shared initial population tie exactly) it is
   the exact permutation distribution of U over every split of the pooled values, which
   ``method='exact'`` does not give (it makes no correction for ties).
+- ``stratified_greater_p_value``: the same test over several tasks at once, stratified by task: the
+  statistic is the sum over tasks of each task's U, and its null distribution is that of independent
+  splits within every task (each task's exact split distribution, convolved), so fitness scales that
+  differ between tasks do not matter.
 - ``area_under_curve``: the mean of the best-so-far fitness over the budget's evaluations.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections import Counter
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -24,6 +30,7 @@ BOOTSTRAP_RESAMPLES = 10_000
 BOOTSTRAP_SEED = 0
 CONFIDENCE = 0.95
 SIGNIFICANCE = 0.05   # p below this: "significant"
+MAX_SPLITS = 200_000  # per task, for the stratified test's enumeration (10 vs 10 is 184,756)
 
 HOLDS = 'holds'
 HOLDS_NOT_SIGNIFICANT = 'holds, not significant'
@@ -47,17 +54,62 @@ def bootstrap_interval(values: Sequence[float], resamples: int = BOOTSTRAP_RESAM
     return float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
-def greater_p_value(a: Sequence[float], b: Sequence[float]) -> float:
-    """Exact one-sided Mann-Whitney U p-value of H1 "a is stochastically greater than b"."""
+def _checked_samples(a: Sequence[float], b: Sequence[float]):
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.size < 2 or b.size < 2:  # (one seed a side: p is at least 1/2, it could tell nothing)
         raise ValueError(f'a Mann-Whitney test needs two or more values on each side, got {a.size} and {b.size}')
     if not (np.isfinite(a).all() and np.isfinite(b).all()):
         raise ValueError('a Mann-Whitney test needs finite values')
+    return a, b
+
+
+def greater_p_value(a: Sequence[float], b: Sequence[float]) -> float:
+    """Exact one-sided Mann-Whitney U p-value of H1 "a is stochastically greater than b"."""
+    a, b = _checked_samples(a, b)
     pooled = np.concatenate([a, b])
     tied = np.unique(pooled).size < pooled.size
     method = stats.PermutationMethod(n_resamples=np.inf) if tied else 'exact'  # inf: every split, exactly
     return float(stats.mannwhitneyu(a, b, alternative='greater', method=method).pvalue)
+
+
+def _doubled_u(a: np.ndarray, b: np.ndarray) -> int:
+    """2 U of a (pairs where a is larger, ties counting half), doubled so that it is an integer."""
+    diff = a[:, None] - b[None, :]
+    return int(2 * np.count_nonzero(diff > 0) + np.count_nonzero(diff == 0))
+
+
+def _split_distribution(a: np.ndarray, b: np.ndarray) -> Counter:
+    """{2U: number of splits} over every way of splitting the pooled values into groups of len(a), len(b)."""
+    pooled = np.concatenate([a, b])
+    n_splits = math.comb(pooled.size, a.size)
+    if n_splits > MAX_SPLITS:
+        raise ValueError(f'{a.size} vs {b.size} values have {n_splits:,} splits, more than the {MAX_SPLITS:,} '
+                         'the stratified test enumerates')
+    counts = Counter()
+    for chosen in itertools.combinations(range(pooled.size), a.size):
+        mask = np.zeros(pooled.size, bool)
+        mask[list(chosen)] = True
+        counts[_doubled_u(pooled[mask], pooled[~mask])] += 1
+    return counts
+
+
+def stratified_greater_p_value(pairs: Sequence[tuple]) -> float:
+    """Exact one-sided p of H1 "a tends to be larger than b" over several strata (tasks), each a pair
+    (a's values, b's values): P(sum of U >= the observed sum) when, within every stratum independently,
+    each split of its pooled values is equally likely.  One stratum gives ``greater_p_value``'s p."""
+    if not pairs:
+        raise ValueError('a stratified test needs at least one stratum')
+    observed, null = 0, Counter({0: 1})
+    for a, b in pairs:
+        a, b = _checked_samples(a, b)
+        observed += _doubled_u(a, b)
+        stratum = _split_distribution(a, b)
+        total = Counter()
+        for u, n in null.items():
+            for v, m in stratum.items():
+                total[u + v] += n * m
+        null = total
+    return sum(n for u, n in null.items() if u >= observed) / sum(null.values())
 
 
 def area_under_curve(curve: Sequence[float], budget: int) -> float:
@@ -113,3 +165,28 @@ def compare(a: Sequence[float], b: Sequence[float]) -> Comparison:
     else:
         verdict = HOLDS if p < SIGNIFICANCE else HOLDS_NOT_SIGNIFICANT
     return Comparison(difference, p, verdict)
+
+
+@dataclass(frozen=True)
+class PooledComparison:
+    """Is method a ahead of method b over several tasks (the stratified U test)?"""
+    tasks: int
+    tasks_ahead: int       # tasks where mean(a) >= mean(b)
+    u_excess: float        # sum over tasks of U - len(a) len(b) / 2 (its value when neither tends to be larger)
+    p_value: float
+    verdict: str
+
+
+def compare_over_tasks(pairs: Sequence[tuple]) -> PooledComparison:
+    """``pairs``: (a's values, b's values) per task.  "holds" = a's runs are the larger ones more often
+    than not (u_excess >= 0) with stratified p < SIGNIFICANCE; "holds, not significant" = u_excess >= 0;
+    "does not hold" = u_excess < 0.  Fitness scales differ between tasks, so the direction is read from
+    U, not from a difference of means."""
+    u_excess = sum(_doubled_u(*_checked_samples(a, b)) / 2 - len(a) * len(b) / 2 for a, b in pairs)
+    p = stratified_greater_p_value(pairs)
+    if u_excess < 0:
+        verdict = DOES_NOT_HOLD
+    else:
+        verdict = HOLDS if p < SIGNIFICANCE else HOLDS_NOT_SIGNIFICANT
+    ahead = sum(mean_std(a)[0] >= mean_std(b)[0] for a, b in pairs)
+    return PooledComparison(len(pairs), ahead, u_excess, p, verdict)

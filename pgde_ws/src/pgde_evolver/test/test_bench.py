@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from pgde_evolver import bench, bench_presets, bench_report
+from pgde_evolver import bench, bench_presets, bench_report, bench_stats
 from pgde_evolver.bag import read_run
 from pgde_evolver.config import EvolutionConfig
 
@@ -435,6 +435,15 @@ def test_ordering_check_and_sweep_plots(tmp_path):
     for m, value in (('pgde', 2.0), ('cdmeo', 2.0), ('ga', 3.0), ('random', 1.0)):  # W: one seed, a tie
         records[('W', m, 0)] = _record(value)
     lines = bench_report.ordering_check(records, ['T', 'U', 'V', 'W']).splitlines()
+    # the last row: each link over the tasks where both methods ran with two or more seeds (not W's one seed)
+    def seeds(task, m):
+        return [records[(task, m, s)].best for s in range(5)]
+    p_pgde_cdmeo = bench_stats.stratified_greater_p_value([(seeds(t, 'pgde'), seeds(t, 'cdmeo')) for t in 'TUV'])
+    p_cdmeo_ga = bench_stats.stratified_greater_p_value([(seeds(t, 'cdmeo'), seeds(t, 'ga')) for t in 'TUV'])
+    assert p_pgde_cdmeo < 0.001 and 0.05 < p_cdmeo_ga < 0.1    # U: 25 + 15 + 25 and 0 + 25 + 25 of 75
+    assert lines.pop() == (f'| all tasks, stratified | holds (3 of 3 tasks ahead, p={p_pgde_cdmeo:.3f}) '
+                           f'| holds, not significant (2 of 3 tasks ahead, p={p_cdmeo_ga:.3f}) '
+                           f'| holds (2 of 2 tasks ahead, p={1 / 252 ** 2:.3f}) | holds, not significant |')
     assert lines[-1] == ('| W | holds, not significant (+0.00, no test: one seed) | does not hold (-1.00, no test: '
                          'one seed) | holds, not significant (+2.00, no test: one seed) | does not hold |')
     assert lines[-2] == '| V | holds (+1.00, p=0.004) | holds (+1.00, p=0.004) | - | - |'

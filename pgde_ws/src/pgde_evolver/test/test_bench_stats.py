@@ -1,6 +1,7 @@
 """bench_stats on small hand-made data, against answers computed here another way: the exact
-Mann-Whitney p by enumerating every split of the pooled values, the bootstrap interval against the
-exact bootstrap distribution (every one of the 5^5 resamples), the area under hand-drawn curves."""
+Mann-Whitney p by enumerating every split of the pooled values (and, for the test stratified by task,
+every combination of one split per task), the bootstrap interval against the exact bootstrap
+distribution (every one of the 5^5 resamples), the area under hand-drawn curves."""
 
 import itertools
 import math
@@ -16,16 +17,28 @@ def u_statistic(a, b):
     return sum((x > y) + 0.5 * (x == y) for x in a for y in b)
 
 
-def enumerated_p(a, b):
-    """P(U >= U_observed) over every way of splitting the pooled values into groups of len(a), len(b)."""
-    pooled, observed = list(a) + list(b), u_statistic(a, b)
-    splits = list(itertools.combinations(range(len(pooled)), len(a)))
-    at_least = 0
-    for chosen in splits:
+def split_u_values(a, b):
+    """U of the first group for every way of splitting the pooled values into groups of len(a), len(b)."""
+    pooled = list(a) + list(b)
+    values = []
+    for chosen in itertools.combinations(range(len(pooled)), len(a)):
         left = [pooled[i] for i in chosen]
         right = [pooled[i] for i in range(len(pooled)) if i not in chosen]
-        at_least += u_statistic(left, right) >= observed - 1e-12
-    return at_least / len(splits)
+        values.append(u_statistic(left, right))
+    return values
+
+
+def enumerated_p(a, b):
+    """P(U >= U_observed) over every way of splitting the pooled values into groups of len(a), len(b)."""
+    splits, observed = split_u_values(a, b), u_statistic(a, b)
+    return sum(u >= observed - 1e-12 for u in splits) / len(splits)
+
+
+def enumerated_stratified_p(pairs):
+    """P(sum of U >= the observed sum) over every combination of one split per stratum."""
+    observed = sum(u_statistic(a, b) for a, b in pairs)
+    sums = [sum(us) for us in itertools.product(*(split_u_values(a, b) for a, b in pairs))]
+    return sum(s >= observed - 1e-12 for s in sums) / len(sums)
 
 
 def test_fully_separated_five_vs_five_is_one_in_252():
@@ -111,3 +124,55 @@ def test_summary_of_seeds():
     s = bench_stats.Summary.of([1.0, 2.0, 3.0])
     assert s.values == (1.0, 2.0, 3.0) and s.mean == pytest.approx(2.0) and s.std == pytest.approx(1.0)
     assert 1.0 <= s.low < 2.0 < s.high <= 3.0
+
+
+SAMPLES = [
+    ([6.0, 7.0, 8.0, 9.0, 4.5], [5.0, 1.0, 2.0, 3.0, 4.0]),
+    ([2.0, 4.0, 6.0, 8.0, 10.0], [1.0, 3.0, 5.0, 7.0, 9.0]),
+    ([3.0, 3.0, 5.0, 6.0, 7.0], [1.0, 2.0, 3.0, 3.0, 4.0]),
+    ([1.0, 5.0, 9.0], [2.0, 3.0, 4.0]),
+]
+
+
+@pytest.mark.parametrize('a, b', SAMPLES)
+def test_stratified_p_of_one_task_is_the_task_p(a, b):
+    assert bench_stats.stratified_greater_p_value([(a, b)]) == pytest.approx(bench_stats.greater_p_value(a, b))
+
+
+@pytest.mark.parametrize('pairs', [
+    [([1.0, 5.0, 9.0], [2.0, 3.0, 4.0]), ([0.2, 0.1, 0.4], [0.3, 0.0, -1.0])],             # two tasks, other scales
+    [([3.0, 3.0, 5.0], [1.0, 3.0, 3.0]), ([2.0, 2.0, 2.0], [2.0, 2.0, 2.0]), ([4.0, 1.0, 6.0], [5.0, 2.0, 3.0])],  # ties
+    [([9.0, 8.0, 1.0], [2.0, 3.0, 4.0]), ([1.0, 2.0, 3.0], [4.0, 5.0, 6.0])],              # one task each way
+    [([6.0, 7.0, 8.0, 9.0, 4.5], [5.0, 1.0, 2.0, 3.0, 4.0]), ([1.0, 5.0, 9.0], [2.0, 3.0, 4.0])],  # 5 vs 5 and 3 vs 3
+])
+def test_stratified_p_matches_enumeration_of_every_combination_of_splits(pairs):
+    assert bench_stats.stratified_greater_p_value(pairs) == pytest.approx(enumerated_stratified_p(pairs))
+
+
+def test_stratified_p_by_hand():
+    # two tasks, each 3 vs 3 fully separated: only one combination of the 20 x 20 splits reaches U = 9 + 9
+    separated = ([4.0, 5.0, 6.0], [1.0, 2.0, 3.0])
+    assert bench_stats.stratified_greater_p_value([separated, separated]) == pytest.approx(1 / 400)
+    # three such tasks: 1/8000, below 0.05 where no single 3 vs 3 task can be
+    pooled = bench_stats.compare_over_tasks([separated] * 3)
+    assert pooled.p_value == pytest.approx(1 / 8000) and pooled.verdict == bench_stats.HOLDS
+    assert pooled.tasks == 3 and pooled.tasks_ahead == 3 and pooled.u_excess == pytest.approx(3 * 4.5)
+
+
+def test_pooled_verdicts():
+    ahead, behind = ([4.0, 5.0, 6.0], [1.0, 2.0, 3.0]), ([1.0, 2.0, 3.0], [4.0, 5.0, 6.0])
+    mixed = bench_stats.compare_over_tasks([ahead, ahead, behind])   # U: 9 + 9 + 0 against 13.5 expected
+    assert mixed.verdict == bench_stats.HOLDS_NOT_SIGNIFICANT and mixed.tasks_ahead == 2
+    assert mixed.u_excess == pytest.approx(4.5) and mixed.p_value > bench_stats.SIGNIFICANCE
+    worse = bench_stats.compare_over_tasks([ahead, behind, behind])
+    assert worse.verdict == bench_stats.DOES_NOT_HOLD and worse.u_excess == pytest.approx(-4.5)
+
+
+def test_stratified_test_refuses_what_it_cannot_enumerate_or_test():
+    with pytest.raises(ValueError, match='at least one stratum'):
+        bench_stats.stratified_greater_p_value([])
+    with pytest.raises(ValueError, match='two or more values on each side'):
+        bench_stats.stratified_greater_p_value([([1.0, 2.0], [0.0, 1.0]), ([1.0], [0.0, 2.0])])
+    many = (list(range(11)), list(range(11, 22)))   # 11 vs 11: 705,432 splits
+    with pytest.raises(ValueError, match='splits'):
+        bench_stats.stratified_greater_p_value([many])
