@@ -42,18 +42,34 @@ def preset_path(name: str) -> Path:
     return Path(__file__).resolve().parent.parent / 'params' / file
 
 
-def load_preset(name: str) -> dict:
+PRESET_KEYS = {'base', 'seeds', 'budget', 'evaluator', 'evolution', 'workers', 'comparison', 'ablation', 'sweep_pm',
+               'sweep_eps_eta', 'generator'}
+
+
+def _read_preset(name: str, seen: tuple = ()) -> dict:
+    """The preset's mapping, with ``base:`` resolved: the base preset (a preset's name, or a YAML path
+    relative to this file) with each top-level key that this file gives replaced whole."""
     path = preset_path(name)
     if not path.is_file():
         raise ValueError(f'no preset {name!r}: {path} is not a file (presets: {", ".join(PRESETS)} or a YAML path)')
+    if path.resolve() in seen:
+        raise ValueError(f'{path}: its base presets lead back to it ({" -> ".join(str(s) for s in seen)})')
     preset = yaml.safe_load(path.read_text()) or {}
     if not isinstance(preset, dict):
         raise ValueError(f'{path}: a preset is a YAML mapping')
-    known = {'seeds', 'budget', 'evaluator', 'evolution', 'workers', 'comparison', 'ablation', 'sweep_pm',
-             'sweep_eps_eta', 'generator'}
-    unknown = sorted(set(preset) - known)
+    unknown = sorted(set(preset) - PRESET_KEYS)
     if unknown:
-        raise ValueError(f'{path}: unknown preset key(s) {", ".join(unknown)}; known: {", ".join(sorted(known))}')
+        raise ValueError(f'{path}: unknown preset key(s) {", ".join(unknown)}; known: {", ".join(sorted(PRESET_KEYS))}')
+    if 'base' not in preset:
+        return preset
+    base = str(preset.pop('base'))
+    base_name = base if base in PRESETS or Path(base).is_absolute() else str(path.parent / base)
+    return {**_read_preset(base_name, seen + (path.resolve(),)), **preset}
+
+
+def load_preset(name: str) -> dict:
+    path = preset_path(name)
+    preset = _read_preset(name)
     for group in ('comparison', 'ablation'):
         for key in ('tasks', 'methods'):
             preset.setdefault(group, {}).setdefault(key, [])

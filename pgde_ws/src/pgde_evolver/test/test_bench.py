@@ -403,6 +403,44 @@ def test_presets_give_valid_configs(name, runs, tmp_path):
         assert preset['evaluator']['mode'] == 'ppo' and {s.label for s in specs} == {'ga', 'cdmeo', 'pgde'}
 
 
+def test_preset_base_gives_the_base_with_the_keys_given_replaced(tmp_path):
+    child = tmp_path / 'child.yaml'
+    child.write_text('base: standard\nseeds: [7]\ncomparison: {tasks: [Pusher-v0], methods: [ga]}\n')
+    standard, preset = bench_presets.load_preset('standard'), bench_presets.load_preset(str(child))
+    assert preset['seeds'] == [7] and preset['comparison'] == {'tasks': ['Pusher-v0'], 'methods': ['ga']}
+    for key in ('budget', 'evaluator', 'evolution', 'workers', 'ablation', 'generator'):
+        assert preset[key] == standard[key]
+    assert preset['source'] == str(child) and 'base' not in preset
+    grandchild = tmp_path / 'grandchild.yaml'       # a base named by a path relative to the file
+    grandchild.write_text('base: child.yaml\nseeds: [8, 9]\n')
+    assert [(s.task, s.label, s.seed) for s in bench_presets.run_specs(bench_presets.load_preset(str(grandchild)))
+            if s.groups == ('comparison',)] == [('Pusher-v0', 'ga', 8), ('Pusher-v0', 'ga', 9)]
+    loop = tmp_path / 'loop.yaml'
+    loop.write_text('base: loop.yaml\n')
+    with pytest.raises(ValueError, match='lead back to it'):
+        bench_presets.load_preset(str(loop))
+    orphan = tmp_path / 'orphan.yaml'
+    orphan.write_text('base: missing.yaml\n')
+    with pytest.raises(ValueError, match='missing.yaml is not a file'):
+        bench_presets.load_preset(str(orphan))
+
+
+def test_tuning_preset_is_bench_standard_on_its_task(tmp_path):
+    # docs/results/tuning-platformjumper/: its pgde and cdmeo runs were made with --preset standard and resumed
+    # with this preset, so both must ask for the same runs, settings for settings
+    path = Path(__file__).resolve().parents[4] / 'docs/results/tuning-platformjumper/bench-tuning-platformjumper.yaml'
+    tuning, standard = bench_presets.load_preset(str(path)), bench_presets.load_preset('standard')
+    specs = bench_presets.run_specs(tuning)
+    assert len(specs) == 8 * 5 and {s.task for s in specs} == {'PlatformJumper-v0'}
+    for spec in specs:
+        if spec.method in ('pgde', 'cdmeo'):
+            shared = bench_presets.run_specs(standard, methods=[spec.method], tasks=[spec.task], seeds=[spec.seed])
+            assert bench_presets.run_config(tuning, spec, tmp_path) == bench_presets.run_config(standard, shared[0],
+                                                                                                tmp_path)
+    assert bench_presets.generator_settings(tuning) == bench_presets.generator_settings(standard)
+    assert tuning['evaluator'] == standard['evaluator']
+
+
 def test_bad_preset_is_named(tmp_path, capsys):
     bad = tmp_path / 'bad.yaml'
     bad.write_text(TINY.replace('methods: [ga, cppn-neat, pgde]', 'methods: [ga, nope]'))
