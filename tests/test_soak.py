@@ -41,13 +41,17 @@ def test_soak_four_evaluators(ros_node, processes, tmp_path):
     ros_node.create_subscription(Evaluation, '/pgde/evaluations', evaluations.append,
                                  QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
     processes.start(ros2_run('pgde_generator', 'generator'), 'generator')
+    # /pgde/evaluations is volatile: a message published before the evolver's publisher has matched this
+    # subscription is not delivered to it.  So the evaluators start only once this node sees that publisher:
+    # no evaluation can be published before then.
+    evolver = start_evolver(processes, tmp_path, method='pgde', budget=BUDGET, population_size=10,
+                            offspring_per_generation=10, run_id='soak', train_steps=CHEAP_STEPS,
+                            discovery_wait_s=60.0)
+    evolver_holder['p'] = evolver
+    assert wait_for(lambda: ros_node.count_publishers('/pgde/evaluations') >= 1, 30)
     for i in range(4):
         processes.start(ros2_run('pgde_evaluator', 'evaluator', '--ros-args', '-r', f'__node:=soak_{i}',
                                  '-p', 'mode:=open_loop'), f'soak_{i}')
-    evolver = start_evolver(processes, tmp_path, method='pgde', budget=BUDGET, population_size=10,
-                            offspring_per_generation=10, run_id='soak', train_steps=CHEAP_STEPS)
-    evolver_holder['p'] = evolver
-    assert wait_for(lambda: ros_node.count_subscribers('/pgde/evaluations') >= 1, 30)
     finish(evolver, timeout=1800 if LONG else 600)
     topics = read_bag_topics(bag_of(tmp_path, 'soak'))
     recorded, gens = check_complete(topics, BUDGET)
