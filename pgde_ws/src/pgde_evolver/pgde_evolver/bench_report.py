@@ -250,12 +250,13 @@ def orderings(records, tasks, metric) -> Dict[str, Dict[str, bench_stats.Compari
 
 def orderings_over_tasks(records, tasks, metric) -> Dict[str, bench_stats.PooledComparison]:
     """{'pgde>=cdmeo': PooledComparison, ...}: each link of ORDER whose two methods ran on two or more of
-    ``tasks``, tested over those tasks together (bench_stats.compare_over_tasks)."""
+    ``tasks``, tested over those tasks together (bench_stats.compare_over_tasks).  A link with more seeds
+    than the exact test enumerates (over 10 a side) is left out."""
     result = {}
     for a, b in zip(ORDER, ORDER[1:]):
         pairs = [(va, vb) for va, vb in ((_values(records, task, a, metric), _values(records, task, b, metric))
                                          for task in tasks) if len(va) >= 2 and len(vb) >= 2]
-        if len(pairs) >= 2:
+        if len(pairs) >= 2 and bench_stats.can_stratify(pairs):
             result[_link(a, b)] = bench_stats.compare_over_tasks(pairs)
     return result
 

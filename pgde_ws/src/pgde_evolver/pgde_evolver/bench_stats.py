@@ -78,13 +78,17 @@ def _doubled_u(a: np.ndarray, b: np.ndarray) -> int:
     return int(2 * np.count_nonzero(diff > 0) + np.count_nonzero(diff == 0))
 
 
+def can_stratify(pairs: Sequence[tuple]) -> bool:
+    """Whether every stratum is small enough for ``stratified_greater_p_value`` to enumerate its splits."""
+    return all(math.comb(len(a) + len(b), len(a)) <= MAX_SPLITS for a, b in pairs)
+
+
 def _split_distribution(a: np.ndarray, b: np.ndarray) -> Counter:
     """{2U: number of splits} over every way of splitting the pooled values into groups of len(a), len(b)."""
     pooled = np.concatenate([a, b])
-    n_splits = math.comb(pooled.size, a.size)
-    if n_splits > MAX_SPLITS:
-        raise ValueError(f'{a.size} vs {b.size} values have {n_splits:,} splits, more than the {MAX_SPLITS:,} '
-                         'the stratified test enumerates')
+    if not can_stratify([(a, b)]):
+        raise ValueError(f'{a.size} vs {b.size} values have {math.comb(pooled.size, a.size):,} splits, more than '
+                         f'the {MAX_SPLITS:,} the stratified test enumerates')
     counts = Counter()
     for chosen in itertools.combinations(range(pooled.size), a.size):
         mask = np.zeros(pooled.size, bool)

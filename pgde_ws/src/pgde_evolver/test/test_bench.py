@@ -491,6 +491,11 @@ def test_ordering_check_and_sweep_plots(tmp_path):
                          '| does not hold |')
     assert lines[-1].startswith('| U | holds, not significant (+0.05, p=0.') and \
         lines[-1].endswith('| holds, not significant |')
+    # more seeds than the exact stratified test enumerates (11 a side): the per-task rows, no pooled row
+    many = {(task, m, seed): _record(base + 0.01 * seed) for task in 'XY'
+            for m, base in (('pgde', 2.0), ('cdmeo', 1.0)) for seed in range(11)}
+    big = bench_report.ordering_check(many, ['X', 'Y']).splitlines()
+    assert [row.split(' | ')[0] for row in big[2:]] == ['| X', '| Y']
     table = bench_report.comparison_table(records, ['T'], ['random', 'ga', 'cdmeo', 'pgde'], 'cap')
     assert '**3.20(0.16)**' in table and '1.20(0.16)' in table
     # the area under each hand-made curve linspace(0, best, budget) is best / 2
