@@ -48,9 +48,9 @@ def compare_run(before, after) -> dict:
 
 
 def compare(before_out: Path, after_out: Path, task: str) -> dict:
-    before = {(method, seed): contents for _, method, seed, contents in finished_bags(before_out, task)}
+    before = {(method, seed): contents for method, seed, contents in finished_bags(before_out, task)}
     runs = []
-    for _, method, seed, contents in finished_bags(after_out, task):
+    for method, seed, contents in finished_bags(after_out, task):
         if (method, seed) in before:
             runs.append({'method': method, 'seed': seed, **compare_run(before[method, seed], contents)})
     if not runs:

@@ -38,7 +38,7 @@ def evaluate_again(body, task: str, mode: str, steps: int, eval_seed: int) -> fl
 
 
 def finished_bags(bench_out: Path, task: str):
-    """(bag path, method, seed, its BagContents) of each finished run of ``task`` under a bench's ``--out``
+    """(method, seed, its BagContents) of each finished run of ``task`` under a bench's ``--out``
     (``<task>/<method>/seed<k>.mcap``), in path order."""
     for bag in sorted((bench_out / task).glob('*/seed*.mcap')):
         seed = bag.stem[len('seed'):]
@@ -48,12 +48,12 @@ def finished_bags(bench_out: Path, task: str):
         last = contents.summaries[-1] if contents.summaries else None
         if last is None or last.best is None or last.evaluations_used < int(contents.parameters['budget']):
             continue
-        yield bag, bag.parent.name, int(seed), contents
+        yield bag.parent.name, int(seed), contents
 
 
 def finished_runs(bench_out: Path, task: str):
     """(method, seed, final best Candidate, its fitness, evaluator mode, steps) of each finished run of ``task``."""
-    for _, method, seed, contents in finished_bags(bench_out, task):
+    for method, seed, contents in finished_bags(bench_out, task):
         last = contents.summaries[-1]
         mode, steps = contents.versions['bench_evaluator'].split()[:2]
         yield method, seed, last.best, float(last.best_fitness), mode, int(steps)
