@@ -17,6 +17,7 @@ area under the best-so-far curve, and the ordering verdicts of the report (bench
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections import Counter
@@ -83,18 +84,22 @@ def can_stratify(pairs: Sequence[tuple]) -> bool:
     return all(math.comb(len(a) + len(b), len(a)) <= MAX_SPLITS for a, b in pairs)
 
 
-def _split_distribution(a: np.ndarray, b: np.ndarray) -> Counter:
-    """{2U: number of splits} over every way of splitting the pooled values into groups of len(a), len(b)."""
-    pooled = np.concatenate([a, b])
+def _split_distribution(a: np.ndarray, b: np.ndarray) -> tuple:
+    """((2U, number of splits), ...) over every way of splitting the pooled values into groups of len(a),
+    len(b).  It depends only on the pooled values' ranks (ties as their mean rank), so it is enumerated once
+    per rank pattern: a bench's tasks, links and metrics with the same seeds and no ties share one."""
     if not can_stratify([(a, b)]):
-        raise ValueError(f'{a.size} vs {b.size} values have {math.comb(pooled.size, a.size):,} splits, more than '
-                         f'the {MAX_SPLITS:,} the stratified test enumerates')
-    counts = Counter()
-    for chosen in itertools.combinations(range(pooled.size), a.size):
-        mask = np.zeros(pooled.size, bool)
-        mask[list(chosen)] = True
-        counts[_doubled_u(pooled[mask], pooled[~mask])] += 1
-    return counts
+        raise ValueError(f'{a.size} vs {b.size} values have {math.comb(a.size + b.size, a.size):,} splits, more '
+                         f'than the {MAX_SPLITS:,} the stratified test enumerates')
+    doubled_ranks = tuple(sorted(int(round(r)) for r in 2 * stats.rankdata(np.concatenate([a, b]))))
+    return _rank_split_distribution(doubled_ranks, a.size)
+
+
+@functools.lru_cache(maxsize=None)
+def _rank_split_distribution(doubled_ranks: tuple, n_a: int) -> tuple:
+    """2U of the first group is twice its rank sum less n_a (n_a + 1), over every choice of its n_a ranks."""
+    counts = Counter(sum(chosen) - n_a * (n_a + 1) for chosen in itertools.combinations(doubled_ranks, n_a))
+    return tuple(sorted(counts.items()))
 
 
 def stratified_greater_p_value(pairs: Sequence[tuple]) -> float:
@@ -110,7 +115,7 @@ def stratified_greater_p_value(pairs: Sequence[tuple]) -> float:
         stratum = _split_distribution(a, b)
         total = Counter()
         for u, n in null.items():
-            for v, m in stratum.items():
+            for v, m in stratum:
                 total[u + v] += n * m
         null = total
     return sum(n for u, n in null.items() if u >= observed) / sum(null.values())
