@@ -102,10 +102,8 @@ def _rank_split_distribution(doubled_ranks: tuple, n_a: int) -> tuple:
     return tuple(sorted(counts.items()))
 
 
-def stratified_greater_p_value(pairs: Sequence[tuple]) -> float:
-    """Exact one-sided p of H1 "a tends to be larger than b" over several strata (tasks), each a pair
-    (a's values, b's values): P(sum of U >= the observed sum) when, within every stratum independently,
-    each split of its pooled values is equally likely.  One stratum gives ``greater_p_value``'s p."""
+def _stratified_test(pairs: Sequence[tuple]) -> tuple:
+    """(the observed sum over strata of 2U, its exact one-sided p): see ``stratified_greater_p_value``."""
     if not pairs:
         raise ValueError('a stratified test needs at least one stratum')
     observed, null = 0, Counter({0: 1})
@@ -118,7 +116,14 @@ def stratified_greater_p_value(pairs: Sequence[tuple]) -> float:
             for v, m in stratum:
                 total[u + v] += n * m
         null = total
-    return sum(n for u, n in null.items() if u >= observed) / sum(null.values())
+    return observed, sum(n for u, n in null.items() if u >= observed) / sum(null.values())
+
+
+def stratified_greater_p_value(pairs: Sequence[tuple]) -> float:
+    """Exact one-sided p of H1 "a tends to be larger than b" over several strata (tasks), each a pair
+    (a's values, b's values): P(sum of U >= the observed sum) when, within every stratum independently,
+    each split of its pooled values is equally likely.  One stratum gives ``greater_p_value``'s p."""
+    return _stratified_test(pairs)[1]
 
 
 def area_under_curve(curve: Sequence[float], budget: int) -> float:
@@ -191,8 +196,8 @@ def compare_over_tasks(pairs: Sequence[tuple]) -> PooledComparison:
     than not (u_excess >= 0) with stratified p < SIGNIFICANCE; "holds, not significant" = u_excess >= 0;
     "does not hold" = u_excess < 0.  Fitness scales differ between tasks, so the direction is read from
     U, not from a difference of means."""
-    u_excess = sum(_doubled_u(*_checked_samples(a, b)) / 2 - len(a) * len(b) / 2 for a, b in pairs)
-    p = stratified_greater_p_value(pairs)
+    doubled_u, p = _stratified_test(pairs)
+    u_excess = (doubled_u - sum(len(a) * len(b) for a, b in pairs)) / 2
     if u_excess < 0:
         verdict = DOES_NOT_HOLD
     else:
