@@ -441,6 +441,23 @@ def test_tuning_preset_is_bench_standard_on_its_task(tmp_path):
     assert tuning['evaluator'] == standard['evaluator']
 
 
+def test_tuning_steps_preset_is_bench_standard_but_for_the_fit_budget(tmp_path):
+    # docs/results/tuning-steps/: its runs are bench-standard's Pusher-v0 runs of GA and PGDE on the tuning seeds,
+    # with the open-loop fit given 24,000 env steps; the baseline is --preset standard itself, so nothing else
+    # may differ
+    path = Path(__file__).resolve().parents[4] / 'docs/results/tuning-steps/bench-tuning-steps-24k.yaml'
+    tuning, standard = bench_presets.load_preset(str(path)), bench_presets.load_preset('standard')
+    specs = bench_presets.run_specs(tuning)
+    assert sorted((s.method, s.seed) for s in specs) == sorted(
+        (m, k) for m in ('ga', 'pgde') for k in (100, 101, 102, 103, 104))
+    assert tuning['evaluator'] == {**standard['evaluator'], 'steps': 2 * standard['evaluator']['steps']}
+    for spec in specs:
+        shared = bench_presets.run_specs(standard, methods=[spec.method], tasks=[spec.task], seeds=[spec.seed])[0]
+        ours, theirs = bench_presets.run_config(tuning, spec, tmp_path), bench_presets.run_config(standard, shared,
+                                                                                                    tmp_path)
+        assert {k: v for k, v in vars(ours).items() if v != vars(theirs)[k]} == {'train_steps': 24000}
+
+
 def test_bad_preset_is_named(tmp_path, capsys):
     bad = tmp_path / 'bad.yaml'
     bad.write_text(TINY.replace('methods: [ga, cppn-neat, pgde]', 'methods: [ga, nope]'))
