@@ -425,18 +425,29 @@ def test_preset_base_gives_the_base_with_the_keys_given_replaced(tmp_path):
         bench_presets.load_preset(str(orphan))
 
 
+def _tuning_and_standard_presets(relative_path):
+    """A tuning preset committed under docs/results/ (``relative_path`` from the repository's root), and
+    bench-standard, which its runs are compared with."""
+    path = Path(__file__).resolve().parents[4] / relative_path
+    return bench_presets.load_preset(str(path)), bench_presets.load_preset('standard')
+
+
+def _standard_config_of(standard, spec, tmp_path):
+    """The run config that bench-standard gives ``spec``'s method, task and seed."""
+    twin = bench_presets.run_specs(standard, methods=[spec.method], tasks=[spec.task], seeds=[spec.seed])[0]
+    return bench_presets.run_config(standard, twin, tmp_path)
+
+
 def test_tuning_preset_is_bench_standard_on_its_task(tmp_path):
     # docs/results/tuning-platformjumper/: its pgde and cdmeo runs were made with --preset standard and resumed
     # with this preset, so both must ask for the same runs, settings for settings
-    path = Path(__file__).resolve().parents[4] / 'docs/results/tuning-platformjumper/bench-tuning-platformjumper.yaml'
-    tuning, standard = bench_presets.load_preset(str(path)), bench_presets.load_preset('standard')
+    tuning, standard = _tuning_and_standard_presets(
+        'docs/results/tuning-platformjumper/bench-tuning-platformjumper.yaml')
     specs = bench_presets.run_specs(tuning)
     assert len(specs) == 8 * 5 and {s.task for s in specs} == {'PlatformJumper-v0'}
     for spec in specs:
         if spec.method in ('pgde', 'cdmeo'):
-            shared = bench_presets.run_specs(standard, methods=[spec.method], tasks=[spec.task], seeds=[spec.seed])
-            assert bench_presets.run_config(tuning, spec, tmp_path) == bench_presets.run_config(standard, shared[0],
-                                                                                                tmp_path)
+            assert bench_presets.run_config(tuning, spec, tmp_path) == _standard_config_of(standard, spec, tmp_path)
     assert bench_presets.generator_settings(tuning) == bench_presets.generator_settings(standard)
     assert tuning['evaluator'] == standard['evaluator']
 
@@ -445,16 +456,13 @@ def test_tuning_steps_preset_is_bench_standard_but_for_the_fit_budget(tmp_path):
     # docs/results/tuning-steps/: its runs are bench-standard's Pusher-v0 runs of GA and PGDE on the tuning seeds,
     # with the open-loop fit given 24,000 env steps; the baseline is --preset standard itself, so nothing else
     # may differ
-    path = Path(__file__).resolve().parents[4] / 'docs/results/tuning-steps/bench-tuning-steps-24k.yaml'
-    tuning, standard = bench_presets.load_preset(str(path)), bench_presets.load_preset('standard')
+    tuning, standard = _tuning_and_standard_presets('docs/results/tuning-steps/bench-tuning-steps-24k.yaml')
     specs = bench_presets.run_specs(tuning)
     assert sorted((s.method, s.seed) for s in specs) == sorted(
         (m, k) for m in ('ga', 'pgde') for k in (100, 101, 102, 103, 104))
     assert tuning['evaluator'] == {**standard['evaluator'], 'steps': 2 * standard['evaluator']['steps']}
     for spec in specs:
-        shared = bench_presets.run_specs(standard, methods=[spec.method], tasks=[spec.task], seeds=[spec.seed])[0]
-        ours, theirs = bench_presets.run_config(tuning, spec, tmp_path), bench_presets.run_config(standard, shared,
-                                                                                                    tmp_path)
+        ours, theirs = bench_presets.run_config(tuning, spec, tmp_path), _standard_config_of(standard, spec, tmp_path)
         assert {k: v for k, v in vars(ours).items() if v != vars(theirs)[k]} == {'train_steps': 24000}
 
 
