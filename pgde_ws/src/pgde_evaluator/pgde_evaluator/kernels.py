@@ -1,5 +1,5 @@
 """The loops that run after every Chipmunk substep (sim.EdgeLimits, LimitFriction, SelfContact,
-TerrainCorners), and the points' friction once per env step (World._set_friction), compiled with numba.
+TerrainCorners), and the points' friction once per env step (sim.WorldBatch), compiled with numba.
 
 Each substep touches a few hundred numbers; in numpy that is a dozen or more calls of ~1 us each per rule,
 most of an env step's time, so the rules are written here as plain loops over edges and (point, voxel)
@@ -7,8 +7,11 @@ pairs.  The classes in sim.py hold the data and say what each rule means; these 
 Sums run in a fixed order (edge by edge, pair by pair), so a result does not depend on the BLAS build.
 ``cache=True``: compiled once per install (a few seconds), then loaded.
 
-Conventions: ``block`` is the robot's (or a mesh's) rows of the state array, x, y, vx, vy per point,
-changed in place; a voxel's corners are clockwise, edge k runs from corner k to corner k + 1, and
+Each runs once over all the worlds of a batch (sim.WorldBatch): ``block`` (or ``state``) is the batch's state
+array, x, y, vx, vy of every body of every world, changed in place, and every index is a row of it; worlds
+share no row, and each world's items are taken in the order they would be alone, so that a world's result does
+not depend on the batch it is in.  ``row_world`` maps a row to its world, and ``changed`` (one flag per world)
+is set where a rule changed a world's state (the batch writes back only those).  A voxel's corners are clockwise, edge k runs from corner k to corner k + 1, and
 "inwards" of a point and an edge is (point - start) x edge, > 0 when the point is on the voxel's side.
 """
 
@@ -19,12 +22,12 @@ _jit = numba.njit(cache=True)
 
 
 @_jit
-def limits(state, ends, fixed, low, high, half_share, move, count):
+def limits(state, ends, fixed, low, high, half_share, move, count, row_world, changed):
     """EdgeLimits: every edge (point rows ``ends`` (E, 2), -1 for a pinned end at ``fixed`` (E, 2, 2))
     longer than ``high`` or shorter than ``low`` has its ends moved towards or away from each other by
     ``half_share`` of the excess each; a point at several such edges takes the mean of their moves.
     ``move`` (N, 2) is left holding the move of every point (zero where none); ``count`` (N,) is zeroed
-    scratch, left zeroed.  True if any point moved."""
+    scratch, left zeroed.  True if any point moved; ``changed[row_world[row]]`` is set for every row moved."""
     move[:] = 0.0
     moved = False
     for e in range(len(ends)):
@@ -53,6 +56,7 @@ def limits(state, ends, fixed, low, high, half_share, move, count):
                 state[p, 0] += move[p, 0]
                 state[p, 1] += move[p, 1]
                 count[p] = 0.0
+                changed[row_world[p]] = True
     return moved
 
 
@@ -67,45 +71,51 @@ def friction_coefficients(state, rows, at_rest, per_speed, out):
 
 
 @_jit
-def limit_friction(state, move, inv_mass, body_ids, rows, a_ids, b_ids, impulses, per_speed, substep_dt):
+def limit_friction(state, move, inv_mass, body_ids, rows, a_ids, b_ids, impulses, starts, per_speed, substep_dt):
     """LimitFriction: for every contact (bodies ``a_ids``/``b_ids``, (C,) Chipmunk ids; ``impulses`` (C, 4):
     total impulse x, y and normal x, y of the substep just stepped) whose bodies moved apart along it by the
     travel limits (``move`` (N, 2), by state row), the friction impulse that a tangential speed of that move
     over the substep meets, ``per_speed`` x speed x normal impulse / ``substep_dt``, against the move: each
     body's velocity changes by it times its ``inv_mass`` (N,), in opposite directions.  ``body_ids`` (sorted)
     and ``rows`` map Chipmunk ids to state rows; a body not in it (terrain, the surface anchor) does not move.
-    Chipmunk lists the contacts in the order of a hash of memory addresses, which differs from run to run, and
-    a body in several contacts sums their impulses: so they are applied in an order of their own values
-    (:func:`_contact_order`), which makes the sums, and the run, the same every time.  True if any velocity
-    changed."""
+    The contacts come in segments, one per world (``starts``: each segment's first contact, then the end).
+    Chipmunk lists a world's contacts in the order of a hash of memory addresses, which differs from run to
+    run, and a body in several contacts sums their impulses: so each segment is applied in an order of its
+    contacts' own values (:func:`_contact_order`), which makes the sums, and the run, the same every time."""
     n = len(a_ids)
     row_a, row_b = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
     for c in range(n):
         row_a[c], row_b[c] = _row(body_ids, rows, a_ids[c]), _row(body_ids, rows, b_ids[c])
-    kicked = False
-    for c in _contact_order(row_a, row_b, impulses):
-        ra, rb = row_a[c], row_b[c]
-        if ra < 0 and rb < 0:
-            continue
-        nx, ny = impulses[c, 2], impulses[c, 3]
-        tx, ty = -ny, nx
-        d_t = 0.0
-        if ra >= 0:
-            d_t += move[ra, 0] * tx + move[ra, 1] * ty
-        if rb >= 0:
-            d_t -= move[rb, 0] * tx + move[rb, 1] * ty
-        normal_impulse = abs(impulses[c, 0] * nx + impulses[c, 1] * ny)
-        if d_t == 0.0 or normal_impulse == 0.0:
-            continue
-        kick = -per_speed * d_t * normal_impulse / substep_dt
-        if ra >= 0:
-            state[ra, 2] += kick * tx * inv_mass[ra]
-            state[ra, 3] += kick * ty * inv_mass[ra]
-        if rb >= 0:
-            state[rb, 2] -= kick * tx * inv_mass[rb]
-            state[rb, 3] -= kick * ty * inv_mass[rb]
-        kicked = True
-    return kicked
+    for segment in range(len(starts) - 1):
+        first = starts[segment]
+        for c in _contact_order(row_a[first:starts[segment + 1]], row_b[first:starts[segment + 1]],
+                                impulses[first:starts[segment + 1]]):
+            _kick(state, move, inv_mass, row_a[first + c], row_b[first + c], impulses[first + c], per_speed,
+                  substep_dt)
+
+
+@_jit
+def _kick(state, move, inv_mass, ra, rb, impulse, per_speed, substep_dt):
+    """One contact of :func:`limit_friction` (``impulse``: its row of impulses)."""
+    if ra < 0 and rb < 0:
+        return
+    nx, ny = impulse[2], impulse[3]
+    tx, ty = -ny, nx
+    d_t = 0.0
+    if ra >= 0:
+        d_t += move[ra, 0] * tx + move[ra, 1] * ty
+    if rb >= 0:
+        d_t -= move[rb, 0] * tx + move[rb, 1] * ty
+    normal_impulse = abs(impulse[0] * nx + impulse[1] * ny)
+    if d_t == 0.0 or normal_impulse == 0.0:
+        return
+    kick = -per_speed * d_t * normal_impulse / substep_dt
+    if ra >= 0:
+        state[ra, 2] += kick * tx * inv_mass[ra]
+        state[ra, 3] += kick * ty * inv_mass[ra]
+    if rb >= 0:
+        state[rb, 2] -= kick * tx * inv_mass[rb]
+        state[rb, 3] -= kick * ty * inv_mass[rb]
 
 
 @_jit
@@ -195,11 +205,12 @@ def self_contact_candidates(block, pair_point, pair_voxel, corners, reach, out):
 
 
 @_jit
-def self_contact(block, candidates, pair_point, pair_voxel, corners, surface, neighbours, restitution):
+def self_contact(block, candidates, pair_point, pair_voxel, corners, surface, neighbours, restitution, row_world,
+                 changed):
     """SelfContact.apply over the candidate pairs: each point inside a voxel goes out through the edge it came
     in by, by 2/3 of the depth, the edge's ends back by 1/3 each (unit masses), and the normal velocity
     between the point and the edge is reversed keeping ``restitution`` of it, shared the same way.  Every
-    hit is found on the positions before any push.  True if any point was pushed."""
+    hit is found on the positions before any push.  ``changed[row_world[point]]`` is set for each point pushed."""
     hits = np.empty((len(candidates), 7))        # see _push
     qs = np.empty((neighbours.shape[1], 2))      # the candidate point's neighbours' positions
     n = 0
@@ -218,18 +229,30 @@ def self_contact(block, candidates, pair_point, pair_voxel, corners, surface, ne
         v_in = ((block[p, 2] - 0.5 * (block[a, 2] + block[b, 2])) * nx
                 + (block[p, 3] - 0.5 * (block[a, 3] + block[b, 3])) * ny)
         _record(hits, n, p, a, b, depth, min(v_in, 0.0) * -(1.0 + restitution), nx, ny)
+        changed[row_world[p]] = True
         n += 1
     _push(block, hits[:n], (2.0 / 3.0, -1.0 / 3.0, -1.0 / 3.0))
-    return n > 0
 
 
 @_jit
-def terrain_candidates(block, voxel_corners, corners, travel, out_voxel, out_corner):
-    """TerrainCorners.prepare: the (voxel, corner) pairs, corners sorted by x, with the corner within
-    ``travel`` of the box round the voxel's corners (strictly), voxel by voxel; returns how many.  A first
-    test on the box round the whole robot ends most steps."""
+def terrain_candidates(block, robot_rows, voxel_range, voxel_corners, corners, travel, out_voxel, out_corner):
+    """TerrainCorners.prepare, robot by robot (robot k: rows ``robot_rows[k]`` of ``block``, its voxels
+    ``voxel_range[k]`` of ``voxel_corners``): the (voxel, corner) pairs, corners sorted by x, with the corner
+    within ``travel`` of the box round the voxel's corners (strictly), voxel by voxel; returns how many.  A
+    first test on the box round the whole robot ends most steps."""
+    n = 0
+    for k in range(len(robot_rows)):
+        n = _robot_terrain_candidates(block, robot_rows[k, 0], robot_rows[k, 1], voxel_range[k, 0], voxel_range[k, 1],
+                                      voxel_corners, corners, travel, out_voxel, out_corner, n)
+    return n
+
+
+@_jit
+def _robot_terrain_candidates(block, row_start, row_stop, voxel_start, voxel_stop, voxel_corners, corners, travel,
+                              out_voxel, out_corner, n):
+    """One robot's pairs of :func:`terrain_candidates`, written from ``n`` on; returns the new count."""
     lo_x, lo_y, hi_x, hi_y = np.inf, np.inf, -np.inf, -np.inf
-    for p in range(len(block)):
+    for p in range(row_start, row_stop):
         lo_x, hi_x = min(lo_x, block[p, 0]), max(hi_x, block[p, 0])
         lo_y, hi_y = min(lo_y, block[p, 1]), max(hi_y, block[p, 1])
     first = np.searchsorted(corners[:, 0], lo_x - travel)
@@ -238,9 +261,8 @@ def terrain_candidates(block, voxel_corners, corners, travel, out_voxel, out_cor
     for c in range(first, last):
         near |= lo_y - travel < corners[c, 1] < hi_y + travel
     if not near:
-        return 0
-    n = 0
-    for v in range(len(voxel_corners)):
+        return n
+    for v in range(voxel_start, voxel_stop):
         quad = voxel_corners[v]
         lx, ly, hx, hy = np.inf, np.inf, -np.inf, -np.inf
         for k in range(4):
@@ -255,13 +277,12 @@ def terrain_candidates(block, voxel_corners, corners, travel, out_voxel, out_cor
 
 @_jit
 def terrain_corners(block, cand_voxel, cand_corner, corners, corner_ends, voxel_corners, surface, stiffness, offset,
-                    damping, substep_dt):
+                    damping, substep_dt, row_world, changed):
     """TerrainCorners.apply over the candidate pairs: a corner inside a voxel pushes the edge it came in by (one
     of the corner's two terrain edges crosses it) with EvoGym's penalty force, ``stiffness`` x (``offset`` +
     depth) less ``damping`` x the edge's mean speed away from the corner, never pulling; each end's velocity
-    changes by half of it x ``substep_dt`` (unit masses).  Positions are left to the next substep.  True if
-    any edge was pushed."""
-    pushed = False
+    changes by half of it x ``substep_dt`` (unit masses).  Positions are left to the next substep.
+    ``changed[row_world[row]]`` is set for each edge pushed."""
     for h in range(len(cand_voxel)):
         v, c = cand_voxel[h], cand_corner[h]
         quad = voxel_corners[v]
@@ -276,8 +297,7 @@ def terrain_corners(block, cand_voxel, cand_corner, corners, corner_ends, voxel_
         for end in (a, b):
             block[end, 2] -= kick * nx
             block[end, 3] -= kick * ny
-        pushed = True
-    return pushed
+        changed[row_world[a]] = True
 
 
 @_jit

@@ -48,12 +48,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pymunk
-import pymunk.batch
-from pymunk._chipmunk_cffi import lib as _cp
 
 from pgde_core import H_ACT, RIGID, SOFT, V_ACT
 
-from . import kernels
+from . import chipmunk_io, kernels
 
 # ---- constants (each in one place; EvoGym's value where it has one) -----------------------------------
 VOXEL = 0.1                 # EvoGym: one voxel is 0.1 long
@@ -247,95 +245,10 @@ class RigidObject:
     angle: float = 0.0
 
 
-class BatchedCall:
-    """A pymunk.batch iteration over a space whose set-up is built once, with numpy views of its buffer.
-
-    pymunk's get_space_bodies / set_space_bodies / get_space_arbiters build their call's set-up anew each
-    time, a third of the cost of a call at this size.  The buffer keeps its memory across calls, so a view
-    of all of it is made again only when that memory moved, and each call's rows are a slice of it; they
-    are overwritten by the next call.  (These run after every substep: each Python call and attribute
-    look-up saved here is a few percent of an env step.)
-    """
-
-    def __init__(self, fields: int, floats_per_row: int, ints_per_row: int = 0):
-        self._buf = pymunk.batch.Buffer()
-        self._data = pymunk.batch.ffi.new('pmBatchedData *')
-        self._data.fields = fields
-        self._floats, self._ints = self._buf._float_arr, self._buf._int_arr
-        self._data.floatArray, self._data.intArray = self._floats, self._ints
-        self._float_rows = _BufferRows(self._floats, floats_per_row, np.float64)
-        self._int_rows = _BufferRows(self._ints, ints_per_row, np.int64)
-
-    def _call(self, each, space: pymunk.Space, func) -> None:
-        self._floats.num = self._ints.num = 0
-        each(space._space, func, self._data)
-
-
-class _BufferRows:
-    """This call's rows of one of a pymunk.batch buffer's arrays, (n, width), as a view of its memory."""
-
-    def __init__(self, array, width: int, dtype):
-        self.array, self.width, self.dtype = array, width, dtype
-        self.memory, self.capacity, self.view = None, 0, None
-
-    def __call__(self) -> np.ndarray:
-        array = self.array
-        if array.arr != self.memory or array.max != self.capacity:
-            self.memory, self.capacity = array.arr, array.max
-            memory = pymunk.batch.ffi.buffer(self.memory, 8 * self.capacity)     # cpFloat, uintptr_t: 8 bytes
-            whole = np.frombuffer(memory, dtype=self.dtype)
-            self.view = whole[:self.capacity - self.capacity % self.width].reshape(-1, self.width)
-        return self.view[:array.num // self.width]
-
-
-class BodyBatch(BatchedCall):
-    """One set of fields of every body in a space, read and written through pymunk.batch as a numpy
-    array (a row per body: dynamic bodies first, in the order they were added, then statics)."""
-
-    def __init__(self, fields: pymunk.batch.BodyFields, floats_per_body: int):
-        super().__init__(fields.value, floats_per_body)
-        self._get = pymunk.batch.ffi.addressof(pymunk.batch.lib, 'pmSpaceBodyGetIteratorFuncBatched')
-        self._set = pymunk.batch.ffi.addressof(pymunk.batch.lib, 'pmSpaceBodySetIteratorFuncBatched')
-        self._each = pymunk.batch.lib.cpSpaceEachBody
-
-    def read(self, space: pymunk.Space) -> np.ndarray:
-        self._call(self._each, space, self._get)
-        return self._float_rows()
-
-    def write(self, space: pymunk.Space) -> None:
-        """Set every body from the view's values, as the last read left them or as changed since."""
-        floats = self._floats
-        count, floats.num = floats.num, 0          # the set iterator reads from the start
-        self._each(space._space, self._set, self._data)
-        floats.num = count
-
-
-class ContactBatch(BatchedCall):
-    """Every contact of a space's last step: its two bodies' Chipmunk ids, and its total impulse x, y and
-    normal x, y, through pymunk.batch."""
-
-    FIELDS = pymunk.batch.ArbiterFields.BODY_A_ID | pymunk.batch.ArbiterFields.BODY_B_ID | \
-        pymunk.batch.ArbiterFields.TOTAL_IMPULSE | pymunk.batch.ArbiterFields.NORMAL
-
-    def __init__(self):
-        layout = pymunk.batch.get_arbiter_layout(self.FIELDS)
-        if (layout.fields[pymunk.batch.ArbiterFields.TOTAL_IMPULSE] != (0, 2)
-                or layout.fields[pymunk.batch.ArbiterFields.NORMAL] != (2, 2)):
-            raise RuntimeError(f'pymunk.batch packs a contact otherwise than sim.ContactBatch reads it: {layout.fields}')
-        super().__init__(self.FIELDS.value, 4, 2)
-        self._get = pymunk.batch.ffi.addressof(pymunk.batch.lib, 'pmSpaceArbiterIteratorFuncBatched')
-        self._each = pymunk.batch.lib.cpSpaceEachCachedArbiter
-
-    def read(self, space: pymunk.Space) -> tuple:
-        """(ids (C, 2), impulses and normals (C, 4))."""
-        self._call(self._each, space, self._get)
-        return self._int_rows(), self._float_rows()
-
-
 class EdgeLimits:
-    """EvoGym's travel limits, applied after every substep to the points of ``meshes`` (SoftBodies; their
-    moving points are the rows ``sl`` of the state arrays, of ``n_rows`` in all; pinned points stay where they
-    are).
+    """EvoGym's travel limits, applied after every substep to the points of ``meshes`` ((SoftBody, first row)
+    pairs: a mesh's moving points are its world's rows ``first + sl`` of a batch's state array; pinned points stay
+    where they are).
 
     An edge past +-25 % of its initial length has both ends moved towards (or away from) each other by
     half of ``LIMIT_CORRECTION`` times the excess; an edge of a rigid voxel past +-3 % by half of all
@@ -350,24 +263,26 @@ class EdgeLimits:
     def __init__(self, meshes, n_rows: int):
         ends, fixed = [np.zeros((0, 2), dtype=np.int64)], [np.zeros((0, 2, 2))]     # seeds: no meshes, no edges
         low, high, share = [np.zeros(0)], [np.zeros(0)], [np.zeros(0)]
-        for soft in meshes:
+        for soft, first in meshes:
             mesh = soft.mesh
             keep = (~soft.pinned[mesh.springs]).any(1)           # both ends pinned: nothing to do
             springs, rest, rigid = mesh.springs[keep], mesh.rest[keep], mesh.limit[keep] < SOFT_LIMIT
             limit = np.where(rigid, TRAVEL_LIMIT[RIGID], SOFT_LIMIT)
-            ends.append(np.where(soft.pinned, -1, soft.dyn_index)[springs])
+            ends.append(np.where(soft.pinned, -1, soft.dyn_index + first)[springs])
             fixed.append(mesh.points[springs])
             low.append(rest * (1 - limit))
             high.append(rest * (1 + limit))
             share.append(0.5 * np.where(rigid, 1.0, LIMIT_CORRECTION))
         self.ends, self.fixed, self.low, self.high, self.half_share = map(np.concatenate, (ends, fixed, low, high, share))
-        # a row for every dynamic body, not only the meshes': LimitFriction looks up any contact's bodies here
+        # a row for every body, not only the meshes': LimitFriction looks up any contact's bodies here
         self.moves, self._count = np.zeros((n_rows, 2)), np.zeros(n_rows)      # the last pass's moves; scratch
 
-    def apply(self, state: np.ndarray) -> bool:
-        """Move the points of ``state`` (rows x, y, vx, vy of every body, changed in place); True if any moved.
-        ``moves`` then holds each row's move (zero where none)."""
-        return kernels.limits(state, self.ends, self.fixed, self.low, self.high, self.half_share, self.moves, self._count)
+    def apply(self, state: np.ndarray, row_world: np.ndarray, changed: np.ndarray) -> bool:
+        """Move the points of ``state`` (rows x, y, vx, vy of every body, changed in place); True if any moved,
+        and ``changed[row_world[row]]`` set for each row moved.  ``moves`` then holds each row's move (zero where
+        none)."""
+        return kernels.limits(state, self.ends, self.fixed, self.low, self.high, self.half_share, self.moves,
+                              self._count, row_world, changed)
 
 
 class LimitFriction:
@@ -380,26 +295,40 @@ class LimitFriction:
     (``Physics.friction_per_speed`` x speed x load; the part at rest is a Chipmunk friction, which does not
     see the moves) is applied to the speed of each contact's move over the substep: its impulse, against the
     move, changes the two bodies' velocities (the normal impulse of the contact is Chipmunk's of the substep
-    just stepped, read with :class:`ContactBatch`; :func:`kernels.limit_friction`).
+    just stepped, read with :class:`chipmunk_io.ContactRows`; :func:`kernels.limit_friction`).  Each world's
+    contacts are one segment of the kernel's input, ordered on their own.
     """
 
-    def __init__(self, bodies, per_speed: float, substep_dt: float):
-        ids = np.array([b.id for b in bodies], dtype=np.int64)
-        order = np.argsort(ids)
-        self.body_ids, self.rows = ids[order], order.astype(np.int64)
-        self.inv_mass = np.array([1.0 / b.mass for b in bodies])
+    def __init__(self, per_speed: float, substep_dt: float, n_rows: int):
         self.per_speed, self.substep_dt = per_speed, substep_dt
-        self._contacts = ContactBatch()
+        self.inv_mass = np.zeros(n_rows)
+        self.body_ids = self.rows = np.zeros(0, dtype=np.int64)
 
-    def apply(self, space: pymunk.Space, state: np.ndarray, moves: np.ndarray) -> bool:
-        """Change the velocities of ``state`` (in place) by the friction against ``moves``; True if any changed."""
-        if self.per_speed == 0.0:
-            return False
-        ids, impulses = self._contacts.read(space)
+    def index(self, worlds, firsts) -> None:
+        """The dynamic bodies of ``worlds`` (the first of each at row ``firsts[k]``): their Chipmunk ids and masses.
+        Made again whenever a world of the batch is replaced (its bodies are new)."""
+        ids = np.array([b.id for world in worlds for b in world.dynamic_bodies], dtype=np.int64)
+        rows = np.concatenate([first + np.arange(len(world.dynamic_bodies))
+                               for world, first in zip(worlds, firsts)]).astype(np.int64)
+        for world, first in zip(worlds, firsts):
+            self.inv_mass[first:first + len(world.dynamic_bodies)] = [1.0 / b.mass for b in world.dynamic_bodies]
+        order = np.argsort(ids)
+        self.body_ids, self.rows = ids[order], rows[order]
+
+    def apply(self, state: np.ndarray, moves: np.ndarray, contacts: list) -> None:
+        """Change the velocities of ``state`` (in place) by the friction against ``moves``; ``contacts`` holds the
+        (ids, impulses) of each world whose points the limits moved (only those worlds' velocities change)."""
+        if not contacts:
+            return
+        if len(contacts) == 1:
+            ids, impulses = contacts[0]
+        else:
+            ids, impulses = np.concatenate([c[0] for c in contacts]), np.concatenate([c[1] for c in contacts])
         if not len(ids):
-            return False
-        return kernels.limit_friction(state, moves, self.inv_mass, self.body_ids, self.rows, ids[:, 0], ids[:, 1],
-                                      impulses, self.per_speed, self.substep_dt)
+            return
+        starts = np.cumsum([0] + [len(c[0]) for c in contacts])
+        kernels.limit_friction(state, moves, self.inv_mass, self.body_ids, self.rows, ids[:, 0], ids[:, 1],
+                               impulses, starts, self.per_speed, self.substep_dt)
 
 
 class SelfContact:
@@ -409,44 +338,64 @@ class SelfContact:
     back by half as much each (the reaction shared as EvoGym shares it); the normal velocity between
     the point and the edge is reversed, keeping ``restitution`` of it.
 
-    EvoGym's own contact is a stiff penalty spring with little damping (shared/calibration/README.md);
+    EvoGym's own contact is a stiff penalty spring with little damping (docs/simulator.md, "EvoGym's physics");
     removing the whole depth in one substep and reflecting the velocity is that spring's effect over our
     0.5-ms substep.  The (point, voxel) pairs that can meet within an env step are found at its start
     (:meth:`prepare`: the point within ``SELF_CONTACT_REACH`` of the voxel's centre); each substep
-    tests only those (:func:`kernels.self_contact`), and one without any does nothing.
+    tests only those (:func:`kernels.self_contact`), and one without any does nothing.  ``robots`` are
+    (SoftBody, first row) pairs, one per world of a batch: every index here is a row of the batch's state
+    array, every voxel one of all the robots' voxels.
     """
 
-    def __init__(self, soft: SoftBody, restitution: float):
-        mesh = soft.mesh
-        self.rows, self.restitution, self.corners = soft.sl, restitution, mesh.voxels    # corners clockwise
-        self.surface = surface_edges(mesh.voxels)
-        voxels = np.flatnonzero(self.surface.any(1))
-        points = np.unique(mesh.voxels[voxels])
-        pairs = np.array([(p, v) for v in voxels for p in points if p not in mesh.voxels[v]], dtype=np.int64)
-        self.pair_point, self.pair_voxel = np.ascontiguousarray(pairs.reshape(-1, 2).T)
-        # each point's neighbours along its voxels' edges (-1: none), for the edges a point came in by
-        around = [set() for _ in range(len(mesh.points))]
-        for corners in mesh.voxels.tolist():
-            for k, c in enumerate(corners):
-                around[c].update((corners[k - 1], corners[(k + 1) % 4]))
-        self.neighbours = np.full((len(mesh.points), max(map(len, around), default=0)), -1, dtype=np.int64)
-        for c, others in enumerate(around):
-            self.neighbours[c, :len(others)] = sorted(others)
-        self._found = np.zeros(len(pairs), dtype=np.int64)
+    def __init__(self, robots, restitution: float, n_rows: int):
+        self.restitution = restitution
+        corners, surface, pair_point, pair_voxel = [], [], [], []
+        self.neighbours = np.full((n_rows, 0), -1, dtype=np.int64)
+        n_voxels = 0
+        for soft, first in robots:
+            mesh = soft.mesh
+            rows = soft.dyn_index + first                 # a robot has no pinned point
+            edges = surface_edges(mesh.voxels)
+            voxels = np.flatnonzero(edges.any(1))
+            points = np.unique(mesh.voxels[voxels])
+            pairs = np.array([(p, v) for v in voxels for p in points if p not in mesh.voxels[v]],
+                             dtype=np.int64).reshape(-1, 2)
+            pair_point.append(rows[pairs[:, 0]])
+            pair_voxel.append(pairs[:, 1] + n_voxels)
+            corners.append(rows[mesh.voxels])             # clockwise
+            surface.append(edges)
+            n_voxels += len(mesh.voxels)
+            # each point's neighbours along its voxels' edges (-1: none), for the edges a point came in by
+            around = [set() for _ in range(len(mesh.points))]
+            for quad in mesh.voxels.tolist():
+                for k, c in enumerate(quad):
+                    around[c].update((quad[k - 1], quad[(k + 1) % 4]))
+            width = max(map(len, around), default=0)
+            if width > self.neighbours.shape[1]:
+                grown = np.full((n_rows, width), -1, dtype=np.int64)
+                grown[:, :self.neighbours.shape[1]] = self.neighbours
+                self.neighbours = grown
+            for c, others in enumerate(around):
+                self.neighbours[rows[c], :len(others)] = rows[sorted(others)]
+        self.corners = np.concatenate(corners) if corners else np.zeros((0, 4), dtype=np.int64)
+        self.surface = np.concatenate(surface) if surface else np.zeros((0, 4), dtype=bool)
+        self.pair_point = np.concatenate(pair_point) if pair_point else np.zeros(0, dtype=np.int64)
+        self.pair_voxel = np.concatenate(pair_voxel) if pair_voxel else np.zeros(0, dtype=np.int64)
+        self._found = np.zeros(len(self.pair_point), dtype=np.int64)
         self.candidates = self._found[:0]          # this env step's pairs (indices into pair_point)
 
-    def prepare(self, pos: np.ndarray) -> None:
-        """This env step's candidate pairs, from the robot's point positions ``pos`` (P, 2)."""
-        n = kernels.self_contact_candidates(pos, self.pair_point, self.pair_voxel, self.corners, SELF_CONTACT_REACH,
+    def prepare(self, state: np.ndarray) -> None:
+        """This env step's candidate pairs, from the point positions of ``state``."""
+        n = kernels.self_contact_candidates(state, self.pair_point, self.pair_voxel, self.corners, SELF_CONTACT_REACH,
                                             self._found)
         self.candidates = self._found[:n]
 
-    def apply(self, state: np.ndarray) -> bool:
-        """Push out the points of ``state`` (changed in place) that are inside a voxel; True if any was."""
-        if not len(self.candidates):
-            return False
-        return kernels.self_contact(state[self.rows], self.candidates, self.pair_point, self.pair_voxel,
-                                    self.corners, self.surface, self.neighbours, self.restitution)
+    def apply(self, state: np.ndarray, row_world: np.ndarray, changed: np.ndarray) -> None:
+        """Push out the points of ``state`` (changed in place) that are inside a voxel, setting ``changed`` of
+        their worlds."""
+        if len(self.candidates):
+            kernels.self_contact(state, self.candidates, self.pair_point, self.pair_voxel, self.corners, self.surface,
+                                 self.neighbours, self.restitution, row_world, changed)
 
 
 class TerrainCorners:
@@ -460,37 +409,48 @@ class TerrainCorners:
     Without it a corner cuts into a robot voxel unopposed: a body hanging over a ledge folds round the
     edge and tips off, where EvoGym's corner holds the voxel's edge up.  (The corners along flat terrain
     are left out: tested too, they ranked worse on the calibration part; and so are those on the ground
-    plane: :func:`convex_corners`, docs/simulator.md.)  The candidate
-    (voxel, corner) pairs are found once per env step (:meth:`prepare`), as SelfContact's.
+    plane: :func:`convex_corners`, docs/simulator.md.)  The candidate (voxel, corner) pairs are found once
+    per env step (:meth:`prepare`), world by world, as SelfContact's.  ``robots`` as SelfContact's; the
+    worlds of a batch share one terrain, and so ``corners``.
     """
 
-    def __init__(self, soft: SoftBody, corners: tuple, substep_dt: float):
-        surface = surface_edges(soft.mesh.voxels)
-        voxels = np.flatnonzero(surface.any(1))
-        self.rows, self.substep_dt = soft.sl, substep_dt
-        self.voxel_corners, self.surface = soft.mesh.voxels[voxels], surface[voxels]   # clockwise
+    def __init__(self, robots, corners: tuple, substep_dt: float):
+        self.substep_dt = substep_dt
+        voxel_corners, surfaces, self.robot_rows, self.voxel_range = [], [], [], []
+        n_voxels = 0
+        for soft, first in robots:
+            surface = surface_edges(soft.mesh.voxels)
+            voxels = np.flatnonzero(surface.any(1))
+            voxel_corners.append(soft.dyn_index[soft.mesh.voxels[voxels]] + first)      # clockwise
+            surfaces.append(surface[voxels])
+            self.robot_rows.append((first + soft.sl.start, first + soft.sl.stop))
+            self.voxel_range.append((n_voxels, n_voxels + len(voxels)))
+            n_voxels += len(voxels)
+        self.voxel_corners = np.concatenate(voxel_corners).reshape(-1, 4)
+        self.surface = np.concatenate(surfaces).reshape(-1, 4)
+        self.robot_rows = np.array(self.robot_rows, dtype=np.int64).reshape(-1, 2)
+        self.voxel_range = np.array(self.voxel_range, dtype=np.int64).reshape(-1, 2)
         at, ends = corners
         order = np.argsort(at[:, 0], kind='stable')
         self.corners, self.corner_ends = at[order], ends[order]                        # sorted by x
-        most = len(voxels) * len(at)
+        most = n_voxels * len(at)
         self._found_voxel, self._found_corner = np.zeros(most, dtype=np.int64), np.zeros(most, dtype=np.int64)
         self.voxel = self.corner = self._found_voxel[:0]      # this env step's pairs: voxel and corner indices
 
-    def prepare(self, pos: np.ndarray) -> None:
+    def prepare(self, state: np.ndarray) -> None:
         """This env step's candidate pairs: the corners within ``STEP_TRAVEL`` of the box round a voxel's
         corners (a corner inside a voxel is inside that box, and nothing travels farther within a step)."""
-        n = kernels.terrain_candidates(pos, self.voxel_corners, self.corners, STEP_TRAVEL, self._found_voxel,
-                                       self._found_corner)
+        n = kernels.terrain_candidates(state, self.robot_rows, self.voxel_range, self.voxel_corners, self.corners,
+                                       STEP_TRAVEL, self._found_voxel, self._found_corner)
         self.voxel, self.corner = self._found_voxel[:n], self._found_corner[:n]
 
-    def apply(self, state: np.ndarray) -> bool:
-        """Push the robot's voxels (``state``'s velocities changed in place) off the corners inside them; True if
-        any was."""
-        if not len(self.voxel):
-            return False
-        return kernels.terrain_corners(state[self.rows], self.voxel, self.corner, self.corners, self.corner_ends,
-                                       self.voxel_corners, self.surface, CORNER_STIFFNESS, CORNER_OFFSET,
-                                       CORNER_DAMPING, self.substep_dt)
+    def apply(self, state: np.ndarray, row_world: np.ndarray, changed: np.ndarray) -> None:
+        """Push the robots' voxels (``state``'s velocities changed in place) off the corners inside them, setting
+        ``changed`` of their worlds."""
+        if len(self.voxel):
+            kernels.terrain_corners(state, self.voxel, self.corner, self.corners, self.corner_ends, self.voxel_corners,
+                                    self.surface, CORNER_STIFFNESS, CORNER_OFFSET, CORNER_DAMPING, self.substep_dt,
+                                    row_world, changed)
 
 
 def convex_corners(boxes) -> tuple:
@@ -563,17 +523,18 @@ class ObjectSurface:
 
     def follow(self, points: np.ndarray) -> None:
         for shape, (start, end) in zip(self._shape_ptrs, self._ends(points)):
-            _set_endpoints(shape, start, end)
+            chipmunk_io.set_endpoints(shape, start, end)
 
 
 class World:
-    """One simulated scene: static terrain boxes, a robot and the task's objects.
+    """One simulated scene: static terrain boxes, a robot and the task's objects, in a Chipmunk space of its own.
 
     ``terrain_boxes``: (x0, y0, x1, y1) world-unit boxes of fixed terrain.
     ``soft_objects``: list of (grid, origin, pinned_mask or None) for simulated soft/rigid-voxel meshes.
     ``rigid_objects``: list of (x0, y0, x1, y1) boxes simulated as rigid bodies.
-    After :meth:`step`, ``state`` (N, 4) holds x, y, vx, vy of every dynamic point / rigid body (robot
-    rows at ``robot.sl``); ``pos`` and ``vel`` are its two halves.
+    A world is stepped by the :class:`WorldBatch` it belongs to (:meth:`step` makes it a batch of one).  After
+    each step, ``state`` (N, 4) holds x, y, vx, vy of every dynamic point / rigid body (robot rows at
+    ``robot.sl``); ``pos`` and ``vel`` are its two halves.
     """
 
     def __init__(self, robot: np.ndarray, start_voxel: tuple, terrain_boxes=(), soft_objects=(),
@@ -606,24 +567,19 @@ class World:
 
         mesh = build_mesh(robot, (start_voxel[0] * VOXEL, start_voxel[1] * VOXEL))
         self.robot = self._add_mesh(mesh, None, robot=True)
-        self._robot_bodies = self._bodies[self.robot.sl]
-        self._act_springs = [self.robot.springs[i]._constraint for i in mesh.act_springs]
-        self._act_rest = mesh.rest[mesh.act_springs]
-        self._act_matrix = mesh.act_matrix
-        self._limits = EdgeLimits([self.robot, *self.objects], self._n_dyn)
-        self._limit_friction = LimitFriction(self._bodies, physics.friction_per_speed, self._substep_dt)
-        self._self_contact = SelfContact(self.robot, physics.contact_restitution)
-        self._terrain_corners = TerrainCorners(self.robot, convex_corners(terrain_boxes), self._substep_dt)
+        self.act_springs = [self.robot.springs[i]._constraint for i in mesh.act_springs]
+        self.terrain_corners = convex_corners(terrain_boxes)
         self._friction_rows = np.array(self._friction_rows, dtype=np.int64)
-        self._friction_mu = np.zeros(len(self._friction_rows))
         if self.objects:   # added last: a kinematic body is iterated with the dynamic ones, whose state rows come first
             space.add(self._anchor, *[shape for soft in self.objects for shape in soft.surface.shapes])
 
-        self._state_batch = BodyBatch(pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY, 4)
         space.step(0.0)                   # once through pymunk: it checks every body's mass/moment
-        self._cp_space = space._space
+        self.n_rows = chipmunk_io.count_bodies(space)
+        self.start_rows = np.zeros((self.n_rows, 4))      # every body's x, y, vx, vy before the first step
+        chipmunk_io.StateRows(space, self.start_rows).read()
+        self.batch = None                 # the WorldBatch that steps it (made at the first step if none)
         self.time = 0.0
-        self._read()
+        self.view(self.start_rows[:self._n_dyn].copy())
         self.pos0 = self.pos.copy()
 
     # ---- construction ------------------------------------------------------------------------------
@@ -707,42 +663,37 @@ class World:
     def n_actuators(self) -> int:
         return self.robot.mesh.n_actuators
 
+    @property
+    def dynamic_bodies(self) -> list:
+        """The pymunk bodies of the state's rows, in order."""
+        return self._bodies
+
+    @property
+    def friction_shapes(self) -> list:
+        """The Chipmunk shapes of the moving mesh points (their rows: ``friction_rows``)."""
+        return self._friction_shapes
+
+    @property
+    def friction_rows(self) -> np.ndarray:
+        return self._friction_rows
+
+    @property
+    def n_dynamic(self) -> int:
+        return self._n_dyn
+
     def step(self, action: np.ndarray) -> None:
-        """Advance one env step with ``action`` (already clipped to [0.6, 1.6], one per actuator)."""
-        self._set_friction()
-        for spring, rest in zip(self._act_springs, (self._act_rest * (self._act_matrix @ action)).tolist()):
-            _set_rest_length(spring, rest)
-        self._self_contact.prepare(self.robot_pos())
-        self._terrain_corners.prepare(self.robot_pos())
-        for soft in self.objects:
-            soft.surface.follow(self.mesh_points(soft))
-        for _ in range(self.physics.substeps):
-            _space_step(self._cp_space, self._substep_dt)
-            state = self._state_batch.read(self.space)
-            limited = self._limits.apply(state)
-            if limited:
-                self._limit_friction.apply(self.space, state, self._limits.moves)
-            if limited | self._self_contact.apply(state) | self._terrain_corners.apply(state):
-                self._state_batch.write(self.space)
-        self.time += ENV_DT
-        self._read()
+        """Advance one env step with ``action`` (already clipped to [0.6, 1.6], one per actuator), as a batch of one."""
+        if self.batch is None:
+            WorldBatch([self])
+        if len(self.batch.worlds) != 1:
+            raise RuntimeError('this world is stepped by its batch of several worlds: call WorldBatch.step')
+        self.batch.step([action])
 
-    def _set_friction(self) -> None:
-        """Each mesh point's friction coefficient for this step: ``friction + friction_per_speed x speed``.
-        EvoGym's contact pushes a point out of a voxel in short kicks and drags it by 1200 v_t while it is
-        inside, so that over time the tangential force is about 0.1 x load x sliding speed (viscous, and
-        proportional to the load like Coulomb friction); Chipmunk's friction with this coefficient is
-        that force, as long as it does not stop the point within a substep."""
-        mu = kernels.friction_coefficients(self.state, self._friction_rows, self.physics.friction,
-                                           self.physics.friction_per_speed, self._friction_mu)
-        for shape, mu_i in zip(self._friction_shapes, mu.tolist()):
-            _set_friction(shape, mu_i)
-
-    def _read(self) -> None:
-        # copied: the next read overwrites the batch's memory
-        self.state = self._state_batch.read(self.space)[:self._n_dyn].copy()
-        self.pos, self.vel = self.state[:, :2], self.state[:, 2:]
-        for obj in self.rigid:            # rigid bodies: batch gives their centre; angle read directly
+    def view(self, state: np.ndarray) -> None:
+        """Take ``state`` (this world's rows of its batch's state after a step) as the world's state."""
+        self.state = state
+        self.pos, self.vel = state[:, :2], state[:, 2:]
+        for obj in self.rigid:            # rigid bodies: the state has their centre; the angle is read directly
             obj.angle = obj.body.angle
 
     # ---- views -------------------------------------------------------------------------------------
@@ -762,9 +713,11 @@ class World:
     def push_robot(self, velocity) -> None:
         """Set every robot point's velocity (tests and demos: an external shove)."""
         v = (float(velocity[0]), float(velocity[1]))
-        for b in self._robot_bodies:
+        for b in self._bodies[self.robot.sl]:
             b.velocity = v
-        self._read()
+        if self.batch is None:
+            WorldBatch([self])
+        self.batch.reload(self)
 
     def max_strain(self) -> float:
         """Largest |length / initial length - 1| over the robot's edges: EvoGym holds them within 0.25;
@@ -777,14 +730,161 @@ class World:
         return bool(np.isfinite(self.pos).all() and np.isfinite(self.vel).all())
 
 
-# pymunk's DampedSpring.rest_length property costs ~0.7 us (a Python frame around this C setter);
-# an env step sets every actuated spring, so call Chipmunk directly (~0.15 us).
-_set_rest_length = _cp.cpDampedSpringSetRestLength
-_set_friction = _cp.cpShapeSetFriction
-_set_endpoints = _cp.cpSegmentShapeSetEndpoints
-# Likewise Space.step's Python wrapper (body checks, post-step callbacks: none used here) costs more
-# than a small step itself; World calls pymunk's Space.step once, then Chipmunk's directly.
-_space_step = _cp.cpSpaceStep
+class WorldBatch:
+    """K worlds of one terrain (one task) advanced together: the same body or different bodies, each with its own
+    actions.  Each world keeps its own Chipmunk space, so that nothing of one can touch another and a world's
+    trajectory is, bit for bit, what it is alone (Chipmunk's solver visits a space's contacts in an order that
+    depends on everything in the space); the per-world Python around Chipmunk's step runs once for the whole
+    batch instead: every world's bodies are rows of one state array (each space read and written in one C call),
+    and the model's rules (:class:`EdgeLimits`, :class:`LimitFriction`, :class:`SelfContact`,
+    :class:`TerrainCorners`, the friction and the actuation) run once over all the worlds' rows.
+
+    ``state`` (the rows of every body of every world; world k's from ``first[k]``) is a fresh copy after each
+    step, and each world's ``state`` a view of its dynamic rows of it.
+    """
+
+    def __init__(self, worlds):
+        worlds = list(worlds)
+        if not worlds:
+            raise ValueError('a WorldBatch needs at least one world')
+        for world in worlds:
+            if world.batch is not None:
+                raise ValueError('a world belongs to one batch at most')
+            if world.physics != worlds[0].physics:
+                raise ValueError('the worlds of a batch must share one Physics')
+            if not _same_terrain(world, worlds[0]):
+                raise ValueError('the worlds of a batch must share one terrain (one task)')
+        self.worlds, self.physics = worlds, worlds[0].physics
+        self._substep_dt = ENV_DT / self.physics.substeps
+        self.first = np.cumsum([0] + [w.n_rows for w in worlds])[:-1]
+        n_rows = sum(w.n_rows for w in worlds)
+        self._rows = np.zeros((n_rows, 4))              # what every substep reads and writes
+        self.row_world = np.repeat(np.arange(len(worlds)), [w.n_rows for w in worlds])
+        self._changed = np.zeros(len(worlds), dtype=bool)
+        self._limits = EdgeLimits([(soft, f) for w, f in zip(worlds, self.first) for soft in (w.robot, *w.objects)],
+                                  n_rows)
+        self._limit_friction = LimitFriction(self.physics.friction_per_speed, self._substep_dt, n_rows)
+        robots = [(w.robot, f) for w, f in zip(worlds, self.first)]
+        self._self_contact = SelfContact(robots, self.physics.contact_restitution, n_rows)
+        self._terrain_corners = TerrainCorners(robots, worlds[0].terrain_corners, self._substep_dt)
+        self._friction_rows = np.concatenate([w.friction_rows + f for w, f in zip(worlds, self.first)])
+        self._friction_mu = np.zeros(len(self._friction_rows))
+        self._actuation(worlds)
+        self._first_shape = np.cumsum([0] + [len(w.friction_shapes) for w in worlds])
+        self._spaces, self._io, self._contacts = [None] * len(worlds), [None] * len(worlds), [None] * len(worlds)
+        self._act_springs = [spring for w in worlds for spring in w.act_springs]
+        self._friction_shapes = [shape for w in worlds for shape in w.friction_shapes]
+        for k, world in enumerate(worlds):
+            self._attach(k, world)
+        self._limit_friction.index(worlds, self.first)
+        self.state = self._rows.copy()
+        self._view()
+
+    def _actuation(self, worlds) -> None:
+        """Each actuated edge's rest length = initial length x the mean of the actions of the one or two actuators
+        that drive it (an edge is shared by two voxels at most): its drivers as indices into all the worlds' actions
+        put end to end, with weights 1 and 0, or 1/2 and 1/2."""
+        driver, weight, rest = [], [], []
+        first_action = 0
+        for world in worlds:
+            mesh = world.robot.mesh
+            for row in mesh.act_matrix:
+                (on,) = np.nonzero(row)
+                driver.append([first_action + on[0], first_action + on[-1]])
+                weight.append([row[on[0]], row[on[-1]]] if len(on) == 2 else [row[on[0]], 0.0])
+            rest.append(mesh.rest[mesh.act_springs])
+            first_action += world.n_actuators
+        self._driver = np.array(driver, dtype=np.int64).reshape(-1, 2)
+        self._weight = np.array(weight, dtype=float).reshape(-1, 2)
+        self._act_rest = np.concatenate(rest)
+        self._first_spring = np.cumsum([0] + [len(w.act_springs) for w in worlds])
+
+    def _attach(self, k: int, world: 'World') -> None:
+        """World ``k``'s space, readers, springs and shapes in the batch's tables, its start state in the batch's."""
+        first = self.first[k]
+        rows = self._rows[first:first + world.n_rows]
+        rows[:] = world.start_rows
+        self._spaces[k] = world.space._space
+        self._io[k] = chipmunk_io.StateRows(world.space, rows)
+        self._contacts[k] = chipmunk_io.ContactRows(world.space)
+        self._act_springs[self._first_spring[k]:self._first_spring[k + 1]] = world.act_springs
+        self._friction_shapes[self._first_shape[k]:self._first_shape[k + 1]] = world.friction_shapes
+        world.batch = self
+
+    def replace(self, k: int, world: 'World') -> None:
+        """World ``k`` is ``world`` from now on (its episode starts again: a new world of the same body and task)."""
+        old = self.worlds[k]
+        if world.batch is not None:
+            raise ValueError('a world belongs to one batch at most')
+        if (world.n_rows != old.n_rows or world.physics != self.physics or not _same_terrain(world, old)
+                or not np.array_equal(world.robot.mesh.points, old.robot.mesh.points)
+                or not np.array_equal(world.robot.mesh.voxel_types, old.robot.mesh.voxel_types)):
+            raise ValueError('a world of a batch is replaced only by a world of the same body, task and physics')
+        old.batch = None
+        self.worlds[k] = world
+        self._attach(k, world)
+        self._limit_friction.index(self.worlds, self.first)
+        first = self.first[k]
+        self.state[first:first + world.n_rows] = world.start_rows
+        world.view(self.state[first:first + world.n_dynamic])
+
+    def reload(self, world: 'World') -> None:
+        """Read ``world``'s space again (after its bodies were changed from outside a step)."""
+        k = self.worlds.index(world)
+        first = self.first[k]
+        self._io[k].read()
+        self.state[first:first + world.n_rows] = self._rows[first:first + world.n_rows]
+        world.view(self.state[first:first + world.n_dynamic])
+
+    def step(self, actions) -> None:
+        """Advance every world one env step; ``actions[k]`` is world k's (float64, already clipped to [0.6, 1.6],
+        one per actuator)."""
+        if len(actions) != len(self.worlds):
+            raise ValueError(f'{len(actions)} actions for {len(self.worlds)} worlds')
+        physics, rows, changed, row_world = self.physics, self._rows, self._changed, self.row_world
+        # Each mesh point's friction coefficient for this step: ``friction + friction_per_speed x speed``.  EvoGym's
+        # contact pushes a point out of a voxel in short kicks and drags it by 1200 v_t while it is inside, so that
+        # over time the tangential force is about 0.1 x load x sliding speed (viscous, and proportional to the load
+        # like Coulomb friction); Chipmunk's friction with this coefficient is that force, as long as it does not
+        # stop the point within a substep.
+        mu = kernels.friction_coefficients(self.state, self._friction_rows, physics.friction,
+                                           physics.friction_per_speed, self._friction_mu)
+        for shape, mu_i in zip(self._friction_shapes, mu.tolist()):
+            chipmunk_io.set_friction(shape, mu_i)
+        action = actions[0] if len(actions) == 1 else np.concatenate(actions)
+        drive = self._weight[:, 0] * action[self._driver[:, 0]] + self._weight[:, 1] * action[self._driver[:, 1]]
+        for spring, rest in zip(self._act_springs, (self._act_rest * drive).tolist()):
+            chipmunk_io.set_rest_length(spring, rest)
+        self._self_contact.prepare(self.state)
+        self._terrain_corners.prepare(self.state)
+        for world in self.worlds:
+            for soft in world.objects:
+                soft.surface.follow(world.mesh_points(soft))
+        for _ in range(physics.substeps):
+            for space in self._spaces:
+                chipmunk_io.space_step(space, self._substep_dt)
+            for io in self._io:
+                io.read()
+            changed[:] = False
+            if self._limits.apply(rows, row_world, changed):
+                self._limit_friction.apply(rows, self._limits.moves,
+                                           [self._contacts[k].read() for k in np.flatnonzero(changed).tolist()])
+            self._self_contact.apply(rows, row_world, changed)
+            self._terrain_corners.apply(rows, row_world, changed)
+            for k in np.flatnonzero(changed).tolist():
+                self._io[k].write()
+        self.state = rows.copy()          # the next step's reads overwrite ``rows``
+        for world in self.worlds:
+            world.time += ENV_DT
+        self._view()
+
+    def _view(self) -> None:
+        for world, first in zip(self.worlds, self.first.tolist()):
+            world.view(self.state[first:first + world.n_dynamic])
+
+
+def _same_terrain(a: World, b: World) -> bool:
+    return all(np.array_equal(x, y) for x, y in zip(a.terrain_corners, b.terrain_corners))
 
 
 def _floor_friction(arbiter, space, data) -> None:

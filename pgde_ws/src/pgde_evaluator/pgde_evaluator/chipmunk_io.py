@@ -1,0 +1,117 @@
+"""The simulator's plumbing to Chipmunk: each space's bodies read and written as rows of one numpy array, each
+space's contacts read as arrays, and the C setters called directly.  No physics here: :mod:`sim` says what is
+simulated, :mod:`world_batch` when these are called.
+
+pymunk's ``Space.step``, property setters and ``pymunk.batch`` helpers each wrap a C call in Python work (checks,
+a fresh set-up per call) that costs more than the call itself at this size, and they run after every substep of
+every world; so the C functions are called here directly, with set-ups built once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pymunk
+import pymunk.batch
+from pymunk._chipmunk_cffi import lib as _cp
+
+_ffi, _lib = pymunk.batch.ffi, pymunk.batch.lib
+
+# pymunk's DampedSpring.rest_length property costs ~0.7 us (a Python frame around this C setter), the C call
+# ~0.15 us; an env step sets every actuated spring, every point's friction and every object surface segment.
+set_rest_length = _cp.cpDampedSpringSetRestLength
+set_friction = _cp.cpShapeSetFriction
+set_endpoints = _cp.cpSegmentShapeSetEndpoints
+# Space.step's Python wrapper (body checks, post-step callbacks: none used here) costs more than a small step;
+# a space is stepped once through pymunk when it is built (its checks), then with this.
+space_step = _cp.cpSpaceStep
+
+STATE_FIELDS = pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY   # x, y, vx, vy per body
+
+
+class StateRows:
+    """One space's bodies as rows x, y, vx, vy of a slice of a numpy array that the caller owns (a row per body:
+    dynamic bodies first, in the order they were added, then the others), read and written in one C call each.
+
+    pymunk.batch iterates the space into a float array of its own kind; here that array is made over the
+    caller's memory, with a capacity above what the space fills, so that pymunk never grows (reallocates) it:
+    a read writes the rows in place, a write reads them from there.
+    """
+
+    _get = _ffi.addressof(_lib, 'pmSpaceBodyGetIteratorFuncBatched')
+    _set = _ffi.addressof(_lib, 'pmSpaceBodySetIteratorFuncBatched')
+
+    def __init__(self, space: pymunk.Space, rows: np.ndarray):
+        if rows.dtype != np.float64 or rows.ndim != 2 or rows.shape[1] != 4 or not rows.flags.c_contiguous:
+            raise ValueError('StateRows needs a C-contiguous float64 (n, 4) array')
+        self._space = space._space
+        self._memory = _ffi.from_buffer('cpFloat[]', rows)    # keeps ``rows`` exported while in use
+        self._floats = _ffi.new('pmFloatArray *')             # cffi's memory, never freed by pymunk
+        self._floats.arr, self._floats.max = self._memory, rows.size + 2    # pymunk grows at num >= max - 2
+        self._data = _ffi.new('pmBatchedData *')
+        self._data.fields, self._data.floatArray = STATE_FIELDS.value, self._floats
+        self.count = rows.shape[0]
+
+    def read(self) -> None:
+        self._floats.num = 0
+        _cp.cpSpaceEachBody(self._space, self._get, self._data)
+        if self._floats.num != 4 * self.count:
+            raise RuntimeError(f'the space has {self._floats.num // 4} bodies, its rows {self.count}')
+
+    def write(self) -> None:
+        self._floats.num = 0                                 # the set iterator reads from the start
+        _cp.cpSpaceEachBody(self._space, self._set, self._data)
+
+
+def count_bodies(space: pymunk.Space) -> int:
+    """How many rows :class:`StateRows` gives ``space`` (every body it iterates, statics included)."""
+    buffer = pymunk.batch.Buffer()
+    pymunk.batch.get_space_bodies(space, STATE_FIELDS, buffer)
+    return len(buffer.float_buf()) // (4 * 8)
+
+
+class ContactRows:
+    """Every contact of a space's last step: its two bodies' ids (:attr:`pymunk.Body.id`, unique in the process)
+    and its total impulse x, y and normal x, y, through pymunk.batch, as numpy views of a buffer that keeps its
+    memory across calls (a view of all of it is made again only when the memory moved; each call's rows are a
+    slice of it, overwritten by the next call)."""
+
+    FIELDS = pymunk.batch.ArbiterFields.BODY_A_ID | pymunk.batch.ArbiterFields.BODY_B_ID | \
+        pymunk.batch.ArbiterFields.TOTAL_IMPULSE | pymunk.batch.ArbiterFields.NORMAL
+    _get = _ffi.addressof(_lib, 'pmSpaceArbiterIteratorFuncBatched')
+
+    def __init__(self, space: pymunk.Space):
+        layout = pymunk.batch.get_arbiter_layout(self.FIELDS)
+        if (layout.fields[pymunk.batch.ArbiterFields.TOTAL_IMPULSE] != (0, 2)
+                or layout.fields[pymunk.batch.ArbiterFields.NORMAL] != (2, 2)):
+            raise RuntimeError(f'pymunk.batch packs a contact otherwise than ContactRows reads it: {layout.fields}')
+        self._space = space._space
+        self._buf = pymunk.batch.Buffer()
+        self._data = _ffi.new('pmBatchedData *')
+        self._data.fields = self.FIELDS.value
+        self._floats, self._ints = self._buf._float_arr, self._buf._int_arr
+        self._data.floatArray, self._data.intArray = self._floats, self._ints
+        self._float_rows = _BufferRows(self._floats, 4, np.float64)
+        self._int_rows = _BufferRows(self._ints, 2, np.int64)
+
+    def read(self) -> tuple:
+        """(ids (C, 2), impulses and normals (C, 4))."""
+        self._floats.num = self._ints.num = 0
+        _cp.cpSpaceEachCachedArbiter(self._space, self._get, self._data)
+        return self._int_rows(), self._float_rows()
+
+
+class _BufferRows:
+    """This call's rows of one of a pymunk.batch buffer's arrays, (n, width), as a view of its memory."""
+
+    def __init__(self, array, width: int, dtype):
+        self.array, self.width, self.dtype = array, width, dtype
+        self.memory, self.capacity, self.view = None, 0, None
+
+    def __call__(self) -> np.ndarray:
+        array = self.array
+        if array.arr != self.memory or array.max != self.capacity:
+            self.memory, self.capacity = array.arr, array.max
+            memory = _ffi.buffer(self.memory, 8 * self.capacity)     # cpFloat, uintptr_t: 8 bytes
+            whole = np.frombuffer(memory, dtype=self.dtype)
+            self.view = whole[:self.capacity - self.capacity % self.width].reshape(-1, self.width)
+        return self.view[:array.num // self.width]
