@@ -13,17 +13,17 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-from gymnasium.wrappers import RescaleAction
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Logger
-from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from .episodes import Cancelled, make_env, rollout, seed32
+from .episodes import Cancelled, SimClock, make_env, rollout, seed32
+from .vec_env import TaskVecEnv
 
-# Parallel envs stepped in-process (DummyVecEnv).  EvoGym 1.0 used 4; 16 short rollouts give the same
-# 512-step update with a quarter of sb3's per-step overhead (policy inference batched over 16 envs).
+# Parallel envs, the worlds of one batch (TaskVecEnv).  EvoGym 1.0 used 4; 16 short rollouts give the same
+# 512-step update with policy inference batched over 16 envs, and a batch of 16 worlds steps several times
+# faster per world than one (python -m pgde_evaluator.bench_sim --batch 1 16).
 N_ENVS = 16
 # Tuned on speed_bot/Walker at 50k steps (seeds 0, 1; docs/evaluator.md has the sweep).
 PPO_KWARGS = dict(
@@ -90,22 +90,22 @@ class _Hooks(BaseCallback):
             self.progress(min(self.num_timesteps, self.total), self.total, mean)
 
 
-def train_and_evaluate(body, task, steps, seed, clock, progress=None, should_cancel=None):
-    """Train PPO for ``steps`` env steps (rounded up to whole rollouts of N_ENVS * n_steps), then score it.
+def training_envs(body, task: str, clock: SimClock) -> VecEnv:
+    """The N_ENVS training envs: one batch of worlds.  The policy's Gaussian starts at mean 0: rescaling the task's
+    [0.6, 1.6] box to [-1, 1] centres it instead of clipping most early actions to 0.6 (EvoGym acts in the raw
+    box)."""
+    return TaskVecEnv(body, task, N_ENVS, clock, rescale_actions=True)
+
+
+def train_and_evaluate(body, task, steps, seed, clock, progress=None, should_cancel=None, make_envs=training_envs):
+    """Train PPO for ``steps`` env steps (rounded up to whole rollouts of N_ENVS * n_steps) on
+    ``make_envs(body, task, clock)``, then score it.
 
     Returns (fitness, controller).  Raises Cancelled when ``should_cancel`` says so.
     """
     torch.set_num_threads(1)
-
-    def train_env():
-        # The policy's Gaussian starts at mean 0: rescaling the task's [0.6, 1.6] box to [-1, 1]
-        # centres it instead of clipping most early actions to 0.6 (EvoGym acts in the raw box).
-        env = make_env(body, task, clock)
-        one = np.ones(env.action_space.shape, dtype=np.float32)
-        return Monitor(RescaleAction(env, -one, one))
-
     # Observation and reward normalisation as EvoGym 1.0's PPO: Walker's rewards are ~1e-3 per step.
-    envs = VecNormalize(DummyVecEnv([train_env for _ in range(N_ENVS)]), gamma=PPO_KWARGS['gamma'])
+    envs = VecNormalize(make_envs(body, task, clock), gamma=PPO_KWARGS['gamma'])
     model = PPO('MlpPolicy', envs, seed=seed32(seed), device='cpu', verbose=0, **PPO_KWARGS)
     # Without a logger of its own, learn() makes an empty /tmp/SB3-<time> folder: one per evaluation.
     model.set_logger(Logger(folder=None, output_formats=[]))
