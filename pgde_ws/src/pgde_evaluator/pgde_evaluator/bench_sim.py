@@ -1,7 +1,14 @@
 """Simulator benchmark: env steps/s per task, single process, random actions.
 
     python -m pgde_evaluator.bench_sim [--json] [--tasks Walker-v0 ...] [--runs 3] [--steps 2000]
+    python -m pgde_evaluator.bench_sim --batch 1 16 64 [--json]   # batched worlds (TaskBatch) per batch size
     python -m pgde_evaluator.bench_sim --stability 1000     # unstable episodes over N random bodies
+
+With --batch: env steps/s of K worlds of one body stepped as one batch (tasks.TaskBatch: observations,
+rewards, terminations; a world whose episode ends starts again), for speed_bot and the full mixed 5x5 on
+Walker-v0 and on BridgeWalker-v0, each batch size's ratio to batch 1 (measured in the same run), and how much
+of the time is Chipmunk's own step (``cpSpaceStep``, timed in a second, instrumented run): the limit of any
+design on pymunk.  ``x chipmunk`` is the time per env step over Chipmunk's alone.
 
 Each figure is the median of ``--runs`` runs of ``--steps`` env steps through ``gymnasium.make`` (the
 wrappers PPO sees; resets at episode ends included), actions drawn beforehand so that only the env is
@@ -22,8 +29,8 @@ import numpy as np
 
 from pgde_core import SPEED_BOT, sample_random_body
 
-from . import sim
-from .tasks import TASKS
+from . import chipmunk_io, sim
+from .tasks import TASKS, task_class
 
 BODIES = {
     # every voxel filled, all four types mixed
@@ -49,6 +56,66 @@ def steps_per_second(task: str, body: np.ndarray, steps: int, seed: int = 0) -> 
 
 
 TORN_STRAIN = 0.9   # an edge below 10 % or above 190 % of its length: the mesh has come apart
+
+
+BATCH_CASES = (('Walker-v0', 'speed_bot'), ('Walker-v0', 'full_mixed'), ('BridgeWalker-v0', 'speed_bot'),
+               ('BridgeWalker-v0', 'full_mixed'))
+
+
+def batch_steps_per_second(task: str, body: np.ndarray, n_worlds: int, steps: int, seed: int = 0,
+                           chipmunk_clock: list | None = None) -> float:
+    """Env steps/s (process time) of ``n_worlds`` worlds of ``body`` in one TaskBatch, about ``steps`` env steps in
+    all; with ``chipmunk_clock`` ([seconds]) the time inside Chipmunk's step is added to it (an instrumented run:
+    its own steps/s are not the figure)."""
+    tasks = task_class(task)(body, n_worlds)
+    rounds = max(1, steps // n_worlds)
+    actions = np.random.default_rng(seed).uniform(sim.ACTION_LOW, sim.ACTION_HIGH,
+                                                  (rounds, n_worlds, tasks.n_actuators))
+    lengths = np.zeros(n_worlds, dtype=np.int64)
+    step = chipmunk_io.space_step
+    if chipmunk_clock is not None:
+        def timed_step(space, dt):
+            t = time.process_time()
+            step(space, dt)
+            chipmunk_clock[0] += time.process_time() - t
+        chipmunk_io.space_step = timed_step
+    try:
+        t0 = time.process_time()
+        for a in actions:
+            _, _, terminated = tasks.step(a)
+            lengths += 1
+            for k in np.flatnonzero(terminated | (lengths >= tasks.max_steps)).tolist():
+                tasks.reset_world(k)
+                lengths[k] = 0
+        return rounds * n_worlds / (time.process_time() - t0)
+    finally:
+        chipmunk_io.space_step = step
+
+
+def batch_table(sizes, runs: int, steps: int) -> dict:
+    """bench_sim --batch: steps/s per batch size and case, ratios to batch 1, Chipmunk's share."""
+    out = {}
+    print(f'median of {runs} runs of ~{steps} env steps; ratio to batch 1; x chipmunk = time per env step over '
+          f'Chipmunk\'s step alone')
+    print(f'{"task/body":30s} {"batch":>6s} {"steps/s":>9s} {"ratio":>6s} {"chipmunk":>9s} {"x chipmunk":>10s}')
+    for task, name in BATCH_CASES:
+        body = BODIES[name]
+        base = None
+        for k in sizes:
+            sps = statistics.median(batch_steps_per_second(task, body, k, steps, seed=r) for r in range(runs))
+            clock = [0.0]
+            t0 = time.process_time()
+            instrumented_steps = max(1, steps // k) * k
+            batch_steps_per_second(task, body, k, steps, chipmunk_clock=clock)
+            share = clock[0] / (time.process_time() - t0)
+            chipmunk_per_step = clock[0] / instrumented_steps
+            base = sps if base is None else base
+            row = dict(steps_per_s=round(sps), ratio=round(sps / base, 2), chipmunk_share=round(share, 3),
+                       over_chipmunk=round(1.0 / (sps * chipmunk_per_step), 2))
+            out[f'{task}/{name}/batch{k}'] = row
+            print(f'{task + "/" + name:30s} {k:6d} {sps:9.0f} {row["ratio"]:6.2f} {share:9.1%} '
+                  f'{row["over_chipmunk"]:10.2f}', flush=True)
+    return out
 
 
 def stability(n_bodies: int, tasks, seed: int = 0) -> dict:
@@ -90,9 +157,19 @@ def main(argv=None) -> None:
     parser.add_argument('--tasks', nargs='*', default=TASKS, choices=TASKS)
     parser.add_argument('--runs', type=int, default=3)
     parser.add_argument('--steps', type=int, default=2000)
+    parser.add_argument('--batch', type=int, nargs='+', metavar='K',
+                        help='instead: batched worlds at these batch sizes (the first is the ratios\' base)')
     parser.add_argument('--stability', type=int, metavar='N', default=0,
                         help='instead: count unstable episodes over N random bodies on every task')
     args = parser.parse_args(argv)
+
+    if args.batch:
+        if min(args.batch) < 1:
+            parser.error('--batch sizes must be >= 1')
+        result = batch_table(args.batch, args.runs, args.steps)
+        if args.json:
+            print(json.dumps(result))
+        return
 
     if args.stability:
         result = stability(args.stability, args.tasks)

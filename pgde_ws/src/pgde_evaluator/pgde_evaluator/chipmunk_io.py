@@ -29,21 +29,21 @@ STATE_FIELDS = pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCI
 
 
 class StateRows:
-    """One space's bodies as rows x, y, vx, vy of a slice of a numpy array that the caller owns (a row per body:
-    dynamic bodies first, in the order they were added, then the others), read and written in one C call each.
+    """The bodies of a list of spaces as rows x, y, vx, vy of one numpy array that the caller owns: the spaces one
+    after the other, each with a row per body (dynamic bodies first, in the order they were added, then the
+    others).  All spaces are read in one pass, a space is written from its rows, each space with one C call.
 
-    pymunk.batch iterates the space into a float array of its own kind; here that array is made over the
-    caller's memory, with a capacity above what the space fills, so that pymunk never grows (reallocates) it:
-    a read writes the rows in place, a write reads them from there.
+    pymunk.batch iterates a space into a float array of its own kind, appending; here that array is made over the
+    caller's memory, with a capacity above what the spaces fill, so that pymunk never grows (reallocates) it: a
+    read of every space one after the other writes all the rows in place, a write reads one space's from there.
     """
 
     _get = _ffi.addressof(_lib, 'pmSpaceBodyGetIteratorFuncBatched')
     _set = _ffi.addressof(_lib, 'pmSpaceBodySetIteratorFuncBatched')
 
-    def __init__(self, space: pymunk.Space, rows: np.ndarray):
+    def __init__(self, rows: np.ndarray):
         if rows.dtype != np.float64 or rows.ndim != 2 or rows.shape[1] != 4 or not rows.flags.c_contiguous:
             raise ValueError('StateRows needs a C-contiguous float64 (n, 4) array')
-        self._space = space._space
         self._memory = _ffi.from_buffer('cpFloat[]', rows)    # keeps ``rows`` exported while in use
         self._floats = _ffi.new('pmFloatArray *')             # cffi's memory, never freed by pymunk
         self._floats.arr, self._floats.max = self._memory, rows.size + 2    # pymunk grows at num >= max - 2
@@ -51,15 +51,23 @@ class StateRows:
         self._data.fields, self._data.floatArray = STATE_FIELDS.value, self._floats
         self.count = rows.shape[0]
 
-    def read(self) -> None:
-        self._floats.num = 0
-        _cp.cpSpaceEachBody(self._space, self._get, self._data)
-        if self._floats.num != 4 * self.count:
-            raise RuntimeError(f'the space has {self._floats.num // 4} bodies, its rows {self.count}')
+    def read(self, spaces: list) -> None:
+        """Every body of ``spaces`` (Chipmunk space pointers: ``pymunk.Space._space``), in order, into the rows."""
+        floats, each, get, data = self._floats, _cp.cpSpaceEachBody, self._get, self._data
+        floats.num = 0
+        for space in spaces:
+            each(space, get, data)
 
-    def write(self) -> None:
-        self._floats.num = 0                                 # the set iterator reads from the start
-        _cp.cpSpaceEachBody(self._space, self._set, self._data)
+    def check(self, spaces: list) -> None:
+        """Raise unless ``spaces`` have exactly as many bodies as there are rows."""
+        self.read(spaces)
+        if self._floats.num != 4 * self.count:
+            raise RuntimeError(f'the spaces have {self._floats.num // 4} bodies, the rows {self.count}')
+
+    def write(self, space, first_row: int) -> None:
+        """Set every body of ``space`` (a Chipmunk space pointer) from the rows from ``first_row`` on."""
+        self._floats.num = 4 * first_row                      # the set iterator reads from there
+        _cp.cpSpaceEachBody(space, self._set, self._data)
 
 
 def count_bodies(space: pymunk.Space) -> int:
@@ -70,21 +78,20 @@ def count_bodies(space: pymunk.Space) -> int:
 
 
 class ContactRows:
-    """Every contact of a space's last step: its two bodies' ids (:attr:`pymunk.Body.id`, unique in the process)
-    and its total impulse x, y and normal x, y, through pymunk.batch, as numpy views of a buffer that keeps its
-    memory across calls (a view of all of it is made again only when the memory moved; each call's rows are a
-    slice of it, overwritten by the next call)."""
+    """Every contact of a list of spaces' last step, space after space: its two bodies' ids (:attr:`pymunk.Body.id`,
+    unique in the process) and its total impulse x, y and normal x, y, through pymunk.batch, as numpy views of a
+    buffer that keeps its memory across calls (a view of all of it is made again only when the memory moved; each
+    call's rows are a slice of it, overwritten by the next call)."""
 
     FIELDS = pymunk.batch.ArbiterFields.BODY_A_ID | pymunk.batch.ArbiterFields.BODY_B_ID | \
         pymunk.batch.ArbiterFields.TOTAL_IMPULSE | pymunk.batch.ArbiterFields.NORMAL
     _get = _ffi.addressof(_lib, 'pmSpaceArbiterIteratorFuncBatched')
 
-    def __init__(self, space: pymunk.Space):
+    def __init__(self):
         layout = pymunk.batch.get_arbiter_layout(self.FIELDS)
         if (layout.fields[pymunk.batch.ArbiterFields.TOTAL_IMPULSE] != (0, 2)
                 or layout.fields[pymunk.batch.ArbiterFields.NORMAL] != (2, 2)):
             raise RuntimeError(f'pymunk.batch packs a contact otherwise than ContactRows reads it: {layout.fields}')
-        self._space = space._space
         self._buf = pymunk.batch.Buffer()
         self._data = _ffi.new('pmBatchedData *')
         self._data.fields = self.FIELDS.value
@@ -93,11 +100,16 @@ class ContactRows:
         self._float_rows = _BufferRows(self._floats, 4, np.float64)
         self._int_rows = _BufferRows(self._ints, 2, np.int64)
 
-    def read(self) -> tuple:
-        """(ids (C, 2), impulses and normals (C, 4))."""
-        self._floats.num = self._ints.num = 0
-        _cp.cpSpaceEachCachedArbiter(self._space, self._get, self._data)
-        return self._int_rows(), self._float_rows()
+    def read(self, spaces: list) -> tuple:
+        """(ids (C, 2), impulses and normals (C, 4), starts): the contacts of ``spaces`` (Chipmunk space pointers),
+        those of space k from row ``starts[k]`` to ``starts[k + 1]``."""
+        ints, each, get, data = self._ints, _cp.cpSpaceEachCachedArbiter, self._get, self._data
+        self._floats.num = ints.num = 0
+        starts = [0]
+        for space in spaces:
+            each(space, get, data)
+            starts.append(ints.num >> 1)
+        return self._int_rows(), self._float_rows(), np.array(starts, dtype=np.int64)
 
 
 class _BufferRows:

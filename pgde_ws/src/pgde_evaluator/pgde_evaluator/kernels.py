@@ -81,24 +81,27 @@ def limit_friction(state, move, inv_mass, body_ids, rows, a_ids, b_ids, impulses
     The contacts come in segments, one per world (``starts``: each segment's first contact, then the end).
     Chipmunk lists a world's contacts in the order of a hash of memory addresses, which differs from run to
     run, and a body in several contacts sums their impulses: so each segment is applied in an order of its
-    contacts' own values (:func:`_contact_order`), which makes the sums, and the run, the same every time."""
+    contacts' own values (:func:`_contact_order`), which makes the sums, and the run, the same every time.  True
+    if any velocity changed."""
     n = len(a_ids)
     row_a, row_b = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
     for c in range(n):
         row_a[c], row_b[c] = _row(body_ids, rows, a_ids[c]), _row(body_ids, rows, b_ids[c])
+    kicked = False
     for segment in range(len(starts) - 1):
         first = starts[segment]
         for c in _contact_order(row_a[first:starts[segment + 1]], row_b[first:starts[segment + 1]],
                                 impulses[first:starts[segment + 1]]):
-            _kick(state, move, inv_mass, row_a[first + c], row_b[first + c], impulses[first + c], per_speed,
-                  substep_dt)
+            kicked |= _kick(state, move, inv_mass, row_a[first + c], row_b[first + c], impulses[first + c],
+                            per_speed, substep_dt)
+    return kicked
 
 
 @_jit
 def _kick(state, move, inv_mass, ra, rb, impulse, per_speed, substep_dt):
-    """One contact of :func:`limit_friction` (``impulse``: its row of impulses)."""
+    """One contact of :func:`limit_friction` (``impulse``: its row of impulses); True if it kicked."""
     if ra < 0 and rb < 0:
-        return
+        return False
     nx, ny = impulse[2], impulse[3]
     tx, ty = -ny, nx
     d_t = 0.0
@@ -108,7 +111,7 @@ def _kick(state, move, inv_mass, ra, rb, impulse, per_speed, substep_dt):
         d_t -= move[rb, 0] * tx + move[rb, 1] * ty
     normal_impulse = abs(impulse[0] * nx + impulse[1] * ny)
     if d_t == 0.0 or normal_impulse == 0.0:
-        return
+        return False
     kick = -per_speed * d_t * normal_impulse / substep_dt
     if ra >= 0:
         state[ra, 2] += kick * tx * inv_mass[ra]
@@ -116,6 +119,7 @@ def _kick(state, move, inv_mass, ra, rb, impulse, per_speed, substep_dt):
     if rb >= 0:
         state[rb, 2] -= kick * tx * inv_mass[rb]
         state[rb, 3] -= kick * ty * inv_mass[rb]
+    return True
 
 
 @_jit
@@ -210,7 +214,8 @@ def self_contact(block, candidates, pair_point, pair_voxel, corners, surface, ne
     """SelfContact.apply over the candidate pairs: each point inside a voxel goes out through the edge it came
     in by, by 2/3 of the depth, the edge's ends back by 1/3 each (unit masses), and the normal velocity
     between the point and the edge is reversed keeping ``restitution`` of it, shared the same way.  Every
-    hit is found on the positions before any push.  ``changed[row_world[point]]`` is set for each point pushed."""
+    hit is found on the positions before any push.  ``changed[row_world[point]]`` is set for each point pushed;
+    True if any was."""
     hits = np.empty((len(candidates), 7))        # see _push
     qs = np.empty((neighbours.shape[1], 2))      # the candidate point's neighbours' positions
     n = 0
@@ -232,6 +237,7 @@ def self_contact(block, candidates, pair_point, pair_voxel, corners, surface, ne
         changed[row_world[p]] = True
         n += 1
     _push(block, hits[:n], (2.0 / 3.0, -1.0 / 3.0, -1.0 / 3.0))
+    return n > 0
 
 
 @_jit
@@ -282,7 +288,8 @@ def terrain_corners(block, cand_voxel, cand_corner, corners, corner_ends, voxel_
     of the corner's two terrain edges crosses it) with EvoGym's penalty force, ``stiffness`` x (``offset`` +
     depth) less ``damping`` x the edge's mean speed away from the corner, never pulling; each end's velocity
     changes by half of it x ``substep_dt`` (unit masses).  Positions are left to the next substep.
-    ``changed[row_world[row]]`` is set for each edge pushed."""
+    ``changed[row_world[row]]`` is set for each edge pushed; True if any was."""
+    pushed = False
     for h in range(len(cand_voxel)):
         v, c = cand_voxel[h], cand_corner[h]
         quad = voxel_corners[v]
@@ -298,6 +305,8 @@ def terrain_corners(block, cand_voxel, cand_corner, corners, corner_ends, voxel_
             block[end, 2] -= kick * nx
             block[end, 3] -= kick * ny
         changed[row_world[a]] = True
+        pushed = True
+    return pushed
 
 
 @_jit

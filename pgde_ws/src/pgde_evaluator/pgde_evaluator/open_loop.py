@@ -31,13 +31,16 @@ distribution, not by drawing more at random.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
+from gymnasium.utils import seeding
 
 from pgde_core import ACTUATORS, V_ACT
 
-from .episodes import make_env, rollout, seed32
+from .episodes import Cancelled, make_env, rollout, seed32
 from .sim import libm
+from .tasks import task_class
 
 A_MID, A_AMP = 1.1, 0.5           # the whole action box [0.6, 1.6]
 T_MIN, T_MAX = 6.0, 120.0         # gait period range in env steps (0.018-0.36 s of EvoGym time), log-uniform
@@ -73,6 +76,9 @@ def fit_and_evaluate(body, task, steps, seed, clock, progress=None, should_cance
     """Fit a gait with screened CEM in ``steps`` env steps, then score it.  Generations go on until the
     budget is spent; the last is cut short there, but every generation runs at least one whole episode
     (so the fit may overrun the budget by up to a quarter episode's screening and one whole episode).
+    A generation's screening rollouts run as one batch of worlds, and so do its whole episodes
+    (:func:`batch_returns`); the gaits run are those that one rollout after the other within the budget
+    would run, so the fit does not depend on the batching.
 
     Returns (fitness, controller).  Raises Cancelled when ``should_cancel`` says so.
     """
@@ -91,26 +97,54 @@ def fit_and_evaluate(body, task, steps, seed, clock, progress=None, should_cance
             progress(done, steps, float(np.mean(returns)))
             reported = done
 
+    def within_budget(zs, max_steps, first_always):
+        """The returns of the gaits ``zs`` that rollouts one after the other would run before the budget is
+        spent (all of them while it lasts; the first always if ``first_always``), in batches of those sure to."""
+        returns = []
+        while len(returns) < len(zs) and (clock.steps < steps or (first_always and not returns)):
+            sure = max(1, math.ceil((steps - clock.steps) / max_steps))   # each uses max_steps at most
+            chunk = zs[len(returns):len(returns) + sure]
+            returns += batch_returns(body, task, chunk, fit_seed, clock, should_cancel, max_steps)
+            report(returns)
+        return returns
+
     while clock.steps < steps:
         zs = np.clip(mu + sigma * rng.standard_normal((SCREEN, 4)), 0.0, 1.0)
-        screened = []
-        for z in zs:
-            if clock.steps >= steps:
-                break
-            screened.append(rollout(env, PeriodicGait(body, z), fit_seed, should_cancel, screen_steps))
-            report(screened)
+        screened = within_budget(zs, screen_steps, first_always=False)
         finalists = zs[np.argsort(-np.array(screened), kind='stable')[:WHOLE]]
-        returns = []
-        for z in finalists:
-            if returns and clock.steps >= steps:
-                break
-            returns.append(rollout(env, PeriodicGait(body, z), fit_seed, should_cancel))
-            if returns[-1] > best_return:
-                best_z, best_return = z, returns[-1]
-            report(returns)
+        returns = within_budget(finalists, episode, first_always=True)
+        for z, r in zip(finalists, returns):
+            if r > best_return:
+                best_z, best_return = z, r
         elite = finalists[np.argsort(-np.array(returns), kind='stable')[:N_ELITE]]
         mu, sigma = elite.mean(axis=0), np.maximum(elite.std(axis=0), SIGMA_MIN)
     controller = PeriodicGait(body, best_z)
     fitness = rollout(env, controller, seed32(seed, EVAL_SEED_OFFSET), should_cancel)
     env.close()
     return fitness, controller
+
+
+def batch_returns(body, task, zs, seed, clock, should_cancel=None, max_steps=None) -> list:
+    """The return of each gait of ``zs`` on one episode (its first ``max_steps`` steps at most) of ``task`` reset
+    with ``seed``, all gaits as the worlds of one batch: each world's return is what :func:`episodes.rollout` of that
+    gait alone gives.  A world whose episode ended is stepped on with the others until all have, its steps not
+    counted (``clock`` gets the steps and time of the episodes)."""
+    t0 = time.perf_counter()
+    cls = task_class(task)
+    limit = cls.max_steps if max_steps is None else min(max_steps, cls.max_steps)
+    tasks = cls(body, len(zs), np_random=[seeding.np_random(seed)[0] for _ in zs])
+    gaits = [PeriodicGait(body, z) for z in zs]
+    totals, running, used = [0.0] * len(zs), np.ones(len(zs), dtype=bool), 0
+    for _ in range(limit):
+        if should_cancel is not None and should_cancel():
+            raise Cancelled('evaluation cancelled')
+        _, rewards, terminated = tasks.step(np.stack([gait(None) for gait in gaits]))
+        used += int(running.sum())
+        for k in np.flatnonzero(running).tolist():
+            totals[k] += float(rewards[k])
+        running &= ~terminated
+        if not running.any():
+            break
+    clock.steps += used
+    clock.seconds += time.perf_counter() - t0
+    return totals

@@ -299,36 +299,32 @@ class LimitFriction:
     contacts are one segment of the kernel's input, ordered on their own.
     """
 
-    def __init__(self, per_speed: float, substep_dt: float, n_rows: int):
+    def __init__(self, per_speed: float, substep_dt: float, n_rows: int, n_worlds: int):
         self.per_speed, self.substep_dt = per_speed, substep_dt
         self.inv_mass = np.zeros(n_rows)
+        self._ids, self._rows = [None] * n_worlds, [None] * n_worlds
         self.body_ids = self.rows = np.zeros(0, dtype=np.int64)
 
-    def index(self, worlds, firsts) -> None:
-        """The dynamic bodies of ``worlds`` (the first of each at row ``firsts[k]``): their Chipmunk ids and masses.
-        Made again whenever a world of the batch is replaced (its bodies are new)."""
-        ids = np.array([b.id for world in worlds for b in world.dynamic_bodies], dtype=np.int64)
-        rows = np.concatenate([first + np.arange(len(world.dynamic_bodies))
-                               for world, first in zip(worlds, firsts)]).astype(np.int64)
-        for world, first in zip(worlds, firsts):
-            self.inv_mass[first:first + len(world.dynamic_bodies)] = [1.0 / b.mass for b in world.dynamic_bodies]
+    def index(self, k: int, world: 'World', first: int) -> None:
+        """World ``k``'s dynamic bodies (its first row ``first``): their Chipmunk ids and masses.  Made again whenever
+        the world is replaced (its bodies are new); then call :meth:`sort`."""
+        bodies = world.dynamic_bodies
+        self._ids[k] = np.array([b.id for b in bodies], dtype=np.int64)
+        self._rows[k] = first + np.arange(len(bodies), dtype=np.int64)
+        self.inv_mass[first:first + len(bodies)] = [1.0 / b.mass for b in bodies]
+
+    def sort(self) -> None:
+        ids, rows = np.concatenate(self._ids), np.concatenate(self._rows)
         order = np.argsort(ids)
         self.body_ids, self.rows = ids[order], rows[order]
 
-    def apply(self, state: np.ndarray, moves: np.ndarray, contacts: list) -> None:
-        """Change the velocities of ``state`` (in place) by the friction against ``moves``; ``contacts`` holds the
-        (ids, impulses) of each world whose points the limits moved (only those worlds' velocities change)."""
-        if not contacts:
-            return
-        if len(contacts) == 1:
-            ids, impulses = contacts[0]
-        else:
-            ids, impulses = np.concatenate([c[0] for c in contacts]), np.concatenate([c[1] for c in contacts])
-        if not len(ids):
-            return
-        starts = np.cumsum([0] + [len(c[0]) for c in contacts])
-        kernels.limit_friction(state, moves, self.inv_mass, self.body_ids, self.rows, ids[:, 0], ids[:, 1],
-                               impulses, starts, self.per_speed, self.substep_dt)
+    def apply(self, state: np.ndarray, moves: np.ndarray, ids: np.ndarray, impulses: np.ndarray,
+              starts: np.ndarray) -> bool:
+        """Change the velocities of ``state`` (in place) by the friction against ``moves``, at the contacts ``ids``,
+        ``impulses`` (those of one world from row ``starts[k]`` to ``starts[k + 1]``: the worlds whose points the
+        limits moved; only those worlds' velocities change); True if any changed."""
+        return len(ids) > 0 and kernels.limit_friction(state, moves, self.inv_mass, self.body_ids, self.rows, ids[:, 0],
+                                                       ids[:, 1], impulses, starts, self.per_speed, self.substep_dt)
 
 
 class SelfContact:
@@ -390,12 +386,12 @@ class SelfContact:
                                             self._found)
         self.candidates = self._found[:n]
 
-    def apply(self, state: np.ndarray, row_world: np.ndarray, changed: np.ndarray) -> None:
+    def apply(self, state: np.ndarray, row_world: np.ndarray, changed: np.ndarray) -> bool:
         """Push out the points of ``state`` (changed in place) that are inside a voxel, setting ``changed`` of
-        their worlds."""
-        if len(self.candidates):
-            kernels.self_contact(state, self.candidates, self.pair_point, self.pair_voxel, self.corners, self.surface,
-                                 self.neighbours, self.restitution, row_world, changed)
+        their worlds; True if any was."""
+        return len(self.candidates) > 0 and kernels.self_contact(
+            state, self.candidates, self.pair_point, self.pair_voxel, self.corners, self.surface, self.neighbours,
+            self.restitution, row_world, changed)
 
 
 class TerrainCorners:
@@ -444,13 +440,12 @@ class TerrainCorners:
                                        STEP_TRAVEL, self._found_voxel, self._found_corner)
         self.voxel, self.corner = self._found_voxel[:n], self._found_corner[:n]
 
-    def apply(self, state: np.ndarray, row_world: np.ndarray, changed: np.ndarray) -> None:
+    def apply(self, state: np.ndarray, row_world: np.ndarray, changed: np.ndarray) -> bool:
         """Push the robots' voxels (``state``'s velocities changed in place) off the corners inside them, setting
-        ``changed`` of their worlds."""
-        if len(self.voxel):
-            kernels.terrain_corners(state, self.voxel, self.corner, self.corners, self.corner_ends, self.voxel_corners,
-                                    self.surface, CORNER_STIFFNESS, CORNER_OFFSET, CORNER_DAMPING, self.substep_dt,
-                                    row_world, changed)
+        ``changed`` of their worlds; True if any was."""
+        return len(self.voxel) > 0 and kernels.terrain_corners(
+            state, self.voxel, self.corner, self.corners, self.corner_ends, self.voxel_corners, self.surface,
+            CORNER_STIFFNESS, CORNER_OFFSET, CORNER_DAMPING, self.substep_dt, row_world, changed)
 
 
 def convex_corners(boxes) -> tuple:
@@ -576,7 +571,7 @@ class World:
         space.step(0.0)                   # once through pymunk: it checks every body's mass/moment
         self.n_rows = chipmunk_io.count_bodies(space)
         self.start_rows = np.zeros((self.n_rows, 4))      # every body's x, y, vx, vy before the first step
-        chipmunk_io.StateRows(space, self.start_rows).read()
+        chipmunk_io.StateRows(self.start_rows).read([space._space])
         self.batch = None                 # the WorldBatch that steps it (made at the first step if none)
         self.time = 0.0
         self.view(self.start_rows[:self._n_dyn].copy())
@@ -757,13 +752,14 @@ class WorldBatch:
         self.worlds, self.physics = worlds, worlds[0].physics
         self._substep_dt = ENV_DT / self.physics.substeps
         self.first = np.cumsum([0] + [w.n_rows for w in worlds])[:-1]
+        self._first_rows = self.first.tolist()
         n_rows = sum(w.n_rows for w in worlds)
         self._rows = np.zeros((n_rows, 4))              # what every substep reads and writes
         self.row_world = np.repeat(np.arange(len(worlds)), [w.n_rows for w in worlds])
         self._changed = np.zeros(len(worlds), dtype=bool)
         self._limits = EdgeLimits([(soft, f) for w, f in zip(worlds, self.first) for soft in (w.robot, *w.objects)],
                                   n_rows)
-        self._limit_friction = LimitFriction(self.physics.friction_per_speed, self._substep_dt, n_rows)
+        self._limit_friction = LimitFriction(self.physics.friction_per_speed, self._substep_dt, n_rows, len(worlds))
         robots = [(w.robot, f) for w, f in zip(worlds, self.first)]
         self._self_contact = SelfContact(robots, self.physics.contact_restitution, n_rows)
         self._terrain_corners = TerrainCorners(robots, worlds[0].terrain_corners, self._substep_dt)
@@ -771,13 +767,15 @@ class WorldBatch:
         self._friction_mu = np.zeros(len(self._friction_rows))
         self._actuation(worlds)
         self._first_shape = np.cumsum([0] + [len(w.friction_shapes) for w in worlds])
-        self._spaces, self._io, self._contacts = [None] * len(worlds), [None] * len(worlds), [None] * len(worlds)
+        self._spaces = [None] * len(worlds)
+        self._io, self._contacts = chipmunk_io.StateRows(self._rows), chipmunk_io.ContactRows()
         self._act_springs = [spring for w in worlds for spring in w.act_springs]
         self._friction_shapes = [shape for w in worlds for shape in w.friction_shapes]
         for k, world in enumerate(worlds):
             self._attach(k, world)
-        self._limit_friction.index(worlds, self.first)
-        self.state = self._rows.copy()
+        self._limit_friction.sort()
+        self._io.check(self._spaces)
+        self._rows[:] = self.state = np.concatenate([w.start_rows for w in worlds])
         self._view()
 
     def _actuation(self, worlds) -> None:
@@ -794,19 +792,15 @@ class WorldBatch:
                 weight.append([row[on[0]], row[on[-1]]] if len(on) == 2 else [row[on[0]], 0.0])
             rest.append(mesh.rest[mesh.act_springs])
             first_action += world.n_actuators
-        self._driver = np.array(driver, dtype=np.int64).reshape(-1, 2)
-        self._weight = np.array(weight, dtype=float).reshape(-1, 2)
+        (self._driver_a, self._driver_b) = np.array(driver, dtype=np.int64).reshape(-1, 2).T.copy()
+        (self._weight_a, self._weight_b) = np.array(weight, dtype=float).reshape(-1, 2).T.copy()
         self._act_rest = np.concatenate(rest)
         self._first_spring = np.cumsum([0] + [len(w.act_springs) for w in worlds])
 
     def _attach(self, k: int, world: 'World') -> None:
         """World ``k``'s space, readers, springs and shapes in the batch's tables, its start state in the batch's."""
-        first = self.first[k]
-        rows = self._rows[first:first + world.n_rows]
-        rows[:] = world.start_rows
         self._spaces[k] = world.space._space
-        self._io[k] = chipmunk_io.StateRows(world.space, rows)
-        self._contacts[k] = chipmunk_io.ContactRows(world.space)
+        self._limit_friction.index(k, world, self.first[k])
         self._act_springs[self._first_spring[k]:self._first_spring[k + 1]] = world.act_springs
         self._friction_shapes[self._first_shape[k]:self._first_shape[k + 1]] = world.friction_shapes
         world.batch = self
@@ -823,7 +817,7 @@ class WorldBatch:
         old.batch = None
         self.worlds[k] = world
         self._attach(k, world)
-        self._limit_friction.index(self.worlds, self.first)
+        self._limit_friction.sort()
         first = self.first[k]
         self.state[first:first + world.n_rows] = world.start_rows
         world.view(self.state[first:first + world.n_dynamic])
@@ -832,7 +826,7 @@ class WorldBatch:
         """Read ``world``'s space again (after its bodies were changed from outside a step)."""
         k = self.worlds.index(world)
         first = self.first[k]
-        self._io[k].read()
+        self._io.read(self._spaces)
         self.state[first:first + world.n_rows] = self._rows[first:first + world.n_rows]
         world.view(self.state[first:first + world.n_dynamic])
 
@@ -849,38 +843,45 @@ class WorldBatch:
         # stop the point within a substep.
         mu = kernels.friction_coefficients(self.state, self._friction_rows, physics.friction,
                                            physics.friction_per_speed, self._friction_mu)
+        set_friction = chipmunk_io.set_friction
         for shape, mu_i in zip(self._friction_shapes, mu.tolist()):
-            chipmunk_io.set_friction(shape, mu_i)
+            set_friction(shape, mu_i)
         action = actions[0] if len(actions) == 1 else np.concatenate(actions)
-        drive = self._weight[:, 0] * action[self._driver[:, 0]] + self._weight[:, 1] * action[self._driver[:, 1]]
+        drive = self._weight_a * action[self._driver_a] + self._weight_b * action[self._driver_b]
+        set_rest_length = chipmunk_io.set_rest_length
         for spring, rest in zip(self._act_springs, (self._act_rest * drive).tolist()):
-            chipmunk_io.set_rest_length(spring, rest)
+            set_rest_length(spring, rest)
         self._self_contact.prepare(self.state)
         self._terrain_corners.prepare(self.state)
         for world in self.worlds:
             for soft in world.objects:
                 soft.surface.follow(world.mesh_points(soft))
+        spaces, io, dt, space_step = self._spaces, self._io, self._substep_dt, chipmunk_io.space_step
+        limits, contacts, limit_friction = self._limits, self._contacts, self._limit_friction
         for _ in range(physics.substeps):
-            for space in self._spaces:
-                chipmunk_io.space_step(space, self._substep_dt)
-            for io in self._io:
-                io.read()
-            changed[:] = False
-            if self._limits.apply(rows, row_world, changed):
-                self._limit_friction.apply(rows, self._limits.moves,
-                                           [self._contacts[k].read() for k in np.flatnonzero(changed).tolist()])
+            for space in spaces:
+                space_step(space, dt)
+            io.read(spaces)
+            changed.fill(False)
+            if limits.apply(rows, row_world, changed):
+                limit_friction.apply(rows, limits.moves, *contacts.read([spaces[k] for k in _flagged(changed)]))
             self._self_contact.apply(rows, row_world, changed)
             self._terrain_corners.apply(rows, row_world, changed)
-            for k in np.flatnonzero(changed).tolist():
-                self._io[k].write()
+            for k in _flagged(changed):
+                io.write(spaces[k], self._first_rows[k])
         self.state = rows.copy()          # the next step's reads overwrite ``rows``
         for world in self.worlds:
             world.time += ENV_DT
         self._view()
 
     def _view(self) -> None:
-        for world, first in zip(self.worlds, self.first.tolist()):
+        for world, first in zip(self.worlds, self._first_rows):
             world.view(self.state[first:first + world.n_dynamic])
+
+
+def _flagged(flags: np.ndarray) -> list:
+    """The indices where ``flags`` is True (np.flatnonzero's Python wrapper costs more, at these sizes)."""
+    return [k for k, flag in enumerate(flags.tolist()) if flag]
 
 
 def _same_terrain(a: World, b: World) -> bool:

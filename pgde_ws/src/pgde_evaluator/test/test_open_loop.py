@@ -46,10 +46,10 @@ def test_a_budget_under_one_episode_still_fits_on_a_whole_episode():
 
 def test_progress_reaches_the_budget_and_cancel_stops_within_one_step():
     seen = []
-    evaluate_body(SPEED_BOT, WALKER, 'open_loop', 1_500, seed=0, progress=lambda *a: seen.append(a))
-    done = [s for s, _, _ in seen]  # one report per fitting rollout (<= 500 steps each)
-    assert done == sorted(set(done)) and done[-1] == 1_500 and all(t == 1_500 for _, t, _ in seen)
-    assert all(0 < b - a <= 500 for a, b in zip([0] + done, done))
+    evaluate_body(SPEED_BOT, WALKER, 'open_loop', 5_000, seed=0, progress=lambda *a: seen.append(a))
+    done = [s for s, _, _ in seen]  # one report per batch of rollouts (16 screenings of 125 steps, 4 episodes of 500)
+    assert done == sorted(set(done)) and done[-1] == 5_000 and all(t == 5_000 for _, t, _ in seen)
+    assert len(done) >= 3 and all(0 < b - a <= 2_000 for a, b in zip([0] + done, done))
     calls = []
 
     def cancel_after_100_steps():

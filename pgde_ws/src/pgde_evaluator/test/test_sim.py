@@ -121,32 +121,40 @@ def _edges(points, springs, limit, pinned=()):
     soft = sim.SoftBody(mesh=mesh, sl=slice(0, int((~is_pinned).sum())), pinned=is_pinned, dyn_index=dyn_index)
     state = np.zeros(((~is_pinned).sum(), 4))
     state[:, :2] = points[~is_pinned]
-    return sim.EdgeLimits([soft], len(state)), state
+    return sim.EdgeLimits([(soft, 0)], len(state)), state
+
+
+def _apply(rule, state) -> bool:
+    """A rule's pass over ``state``, the rows of one world (as a batch of one runs it); True if it changed any."""
+    changed = np.zeros(1, dtype=bool)
+    done = rule.apply(state, np.zeros(len(state), dtype=np.int64), changed)
+    assert changed[0] == done                            # the world's flag says what the rule says
+    return done
 
 
 def test_travel_limits_move_the_ends_of_an_edge_back_by_a_share_of_the_excess():
     # soft: 0.15 long, 0.025 past +25 %; each end moves back by half of 80 % of that
     limits, state = _edges([(0.0, 0.0), (0.15, 0.0)], [(0, 1)], sim.SOFT_LIMIT)
-    assert limits.apply(state)
+    assert _apply(limits, state)
     np.testing.assert_allclose(state[:, 0], [0.01, 0.14])
     np.testing.assert_allclose(limits.moves, [(0.01, 0.0), (-0.01, 0.0)])    # what LimitFriction reads
     # a pinned end stays where it is; only the other end moves
     limits, state = _edges([(0.0, 0.0), (0.15, 0.0)], [(0, 1)], sim.SOFT_LIMIT, pinned=[0])
-    assert limits.apply(state)
+    assert _apply(limits, state)
     np.testing.assert_allclose(state[:, 0], [0.14])
     # rigid: all of the excess past +3 %, half at each end
     limits, state = _edges([(0.0, 0.0), (0.15, 0.0)], [(0, 1)], sim.TRAVEL_LIMIT[RIGID])
-    assert limits.apply(state)
+    assert _apply(limits, state)
     np.testing.assert_allclose(state[:, 0], [0.0235, 0.1265])
     # a point at two edges past their limits takes the mean of their moves (0.01 left, 0.01 up), not their
     # sum (that blew rigid clusters apart); the other ends move their full share
     limits, state = _edges([(0.0, 0.0), (0.15, 0.0), (0.15, 0.15)], [(0, 1), (1, 2)], sim.SOFT_LIMIT)
-    assert limits.apply(state)
+    assert _apply(limits, state)
     np.testing.assert_allclose(state[:, :2], [(0.01, 0.0), (0.145, 0.005), (0.15, 0.14)])
     # within the limits nothing moves, and apply says so
     limits, state = _edges([(0.0, 0.0), (0.11, 0.0)], [(0, 1)], sim.SOFT_LIMIT)
     before = state.copy()
-    assert not limits.apply(state)
+    assert not _apply(limits, state)
     np.testing.assert_array_equal(state, before)
     assert not limits.moves.any()
 
@@ -158,7 +166,8 @@ def _contact(a_row, b_row, normal, normal_impulse, moves, inv_mass=(1.0, 1.0)):
     body_id = {-1: 99, 0: 10, 1: 20}
     impulse = np.array([[normal[0] * normal_impulse, normal[1] * normal_impulse, normal[0], normal[1]]])
     kicked = sim.kernels.limit_friction(state, np.asarray(moves, float), np.asarray(inv_mass, float), ids, rows,
-                                        np.array([body_id[a_row]]), np.array([body_id[b_row]]), impulse, 0.1, 5e-4)
+                                        np.array([body_id[a_row]]), np.array([body_id[b_row]]), impulse,
+                                        np.array([0, 1]), 0.1, 5e-4)
     return kicked, state[:, 2:]
 
 
@@ -185,9 +194,10 @@ def test_feet_moved_by_the_travel_limits_on_the_ground_meet_friction_and_in_the_
     # ground its bottom points are moved along it, in the air nothing touches
     def kicks(start_voxel, terrain):
         world = sim.World(np.full((1, 3), H_ACT), start_voxel, terrain_boxes=terrain)
+        rules = sim.WorldBatch([world])._limit_friction
         calls = []
-        apply = world._limit_friction.apply
-        world._limit_friction.apply = lambda *args: calls.append(apply(*args)) or calls[-1]
+        apply = rules.apply
+        rules.apply = lambda *args: calls.append(apply(*args)) or calls[-1]
         for _ in range(40):
             world.step(np.full(world.n_actuators, 1.6))
         return calls
@@ -240,17 +250,17 @@ def test_self_contact_pushes_a_point_out_through_the_nearest_surface_edge():
     mesh = sim.build_mesh(np.array([[SOFT, 0, SOFT]]), (0.0, 0.0))    # two voxels: x 0-0.1 and 0.2-0.3
     soft = sim.SoftBody(mesh=mesh, sl=slice(0, len(mesh.points)), pinned=np.zeros(len(mesh.points), bool),
                         dyn_index=np.arange(len(mesh.points)))
-    contact = sim.SelfContact(soft, restitution=0.5)
+    contact = sim.SelfContact([(soft, 0)], restitution=0.5, n_rows=len(mesh.points))
     state = np.zeros((len(mesh.points), 4))
     state[:, :2] = mesh.points
     contact.prepare(state[:, :2])
-    assert not contact.apply(state.copy())                  # nothing inside anything
+    assert not _apply(contact, state.copy())                  # nothing inside anything
     intruder = int(np.flatnonzero(np.isclose(mesh.points, (0.1, 0.1)).all(1))[0])  # left voxel, top right
     edge = np.flatnonzero(np.isclose(mesh.points[:, 0], 0.2))                       # right voxel's left edge
     state[intruder] = (0.21, 0.09, 1.0, 0.0)                # 0.01 deep, moving further in
     contact.prepare(state[:, :2])
     before = state.copy()
-    assert contact.apply(state)
+    assert _apply(contact, state)
     assert state[intruder, 0] == pytest.approx(0.21 - 0.01 * 2 / 3)
     np.testing.assert_allclose(state[edge, 0], 0.2 + 0.01 / 3)                        # on the edge now
     np.testing.assert_allclose(state[:, 2:].sum(0), before[:, 2:].sum(0), atol=1e-12)  # momentum kept
@@ -266,13 +276,13 @@ def test_self_contact_pushes_back_through_the_edge_a_point_came_in_by():
     mesh = sim.build_mesh(np.array([[SOFT, 0, SOFT]]), (0.0, 0.0))
     soft = sim.SoftBody(mesh=mesh, sl=slice(0, len(mesh.points)), pinned=np.zeros(len(mesh.points), bool),
                         dyn_index=np.arange(len(mesh.points)))
-    contact = sim.SelfContact(soft, restitution=0.5)
+    contact = sim.SelfContact([(soft, 0)], restitution=0.5, n_rows=len(mesh.points))
     state = np.zeros((len(mesh.points), 4))
     state[:, :2] = mesh.points
     intruder = int(np.flatnonzero(np.isclose(mesh.points, (0.1, 0.1)).all(1))[0])
     state[intruder, :2] = (0.29, 0.09)                      # 0.01 from the far (right) side, 0.09 from the left
     contact.prepare(state[:, :2])
-    assert contact.apply(state)
+    assert _apply(contact, state)
     assert state[intruder, 0] == pytest.approx(0.29 - 0.09 * 2 / 3)                  # back to the left
 
 
@@ -296,7 +306,7 @@ def test_bridgewalkers_pillar_tops_are_corners_and_tear_no_robot():
     --stability runs it, stays within EvoGym's travel limits."""
     env = gymnasium.make('pgde/BridgeWalker-v0', body=np.full((2, 2), H_ACT)).unwrapped
     env.reset(seed=0)
-    corners = np.rint(env.sim._terrain_corners.corners / sim.VOXEL).astype(int).tolist()
+    corners = np.rint(env.sim.batch._terrain_corners.corners / sim.VOXEL).astype(int).tolist()
     assert corners == [[0, 5], [1, 5], [5, 5], [6, 5], [10, 5], [11, 5], [18, 5], [19, 5], [29, 5], [30, 5],
                        [46, 5], [47, 5], [58, 5], [60, 5]]      # the world's ends and every pillar's top
     rng = np.random.default_rng(0)
@@ -318,7 +328,7 @@ def _one_voxel_and_a_corner(corner):
     soft = sim.SoftBody(mesh=mesh, sl=slice(0, len(mesh.points)), pinned=np.zeros(len(mesh.points), bool),
                         dyn_index=np.arange(len(mesh.points)))
     at = np.array([corner])
-    contact = sim.TerrainCorners(soft, (at, at[:, None, :] + [[(-0.1, 0.0), (0.0, -0.1)]]), substep_dt=5e-4)
+    contact = sim.TerrainCorners([(soft, 0)], (at, at[:, None, :] + [[(-0.1, 0.0), (0.0, -0.1)]]), substep_dt=5e-4)
     state = np.zeros((len(mesh.points), 4))
     state[:, :2] = mesh.points
     bottom = np.flatnonzero(np.isclose(mesh.points[:, 1], 0.0))
@@ -334,7 +344,7 @@ def test_a_terrain_corner_pushes_the_robot_voxel_off_through_the_edge_it_came_in
     half to each end, velocities only."""
     contact, state, bottom = _one_voxel_and_a_corner((0.095, 0.008))
     before = state.copy()
-    assert contact.apply(state)
+    assert _apply(contact, state)
     force = sim.CORNER_STIFFNESS * (sim.CORNER_OFFSET + 0.008) + sim.CORNER_DAMPING * 1.0
     np.testing.assert_allclose(state[bottom, 3], -1.0 + 0.5 * force * 5e-4)
     np.testing.assert_array_equal(state[bottom, :3], before[bottom, :3])
@@ -348,7 +358,7 @@ def test_a_terrain_corner_never_pulls_an_edge_that_leaves_it():
     contact, state, bottom = _one_voxel_and_a_corner((0.095, 0.008))
     state[bottom, 3] = 1000.0                  # upwards, away from the corner: damping 140,000 > the spring's
     before = state.copy()
-    assert contact.apply(state)
+    assert _apply(contact, state)
     np.testing.assert_array_equal(state, before)
 
 

@@ -69,11 +69,11 @@ def test_pusher_box_moves_when_pushed():
     env = make('Pusher-v0')
     env.reset(seed=0)
     u = env.unwrapped
-    box0 = u.box_com()[0]
+    box0 = u.tasks.box_com()[0, 0]
     for _ in range(150):                                     # shove the robot into the box
         u.sim.push_robot((1.0, 0.0))
         env.step(np.ones(10))
-    assert u.box_com()[0] - box0 > 0.05
+    assert u.tasks.box_com()[0, 0] - box0 > 0.05
 
 
 def test_terrain_heights_from_json():
@@ -120,13 +120,13 @@ def test_same_seed_same_trajectory(task):
 def test_bidirectional_goals_come_from_the_seed():
     env = make('BidirectionalWalker-v0')
     env.reset(seed=1)
-    g1 = env.unwrapped.goals.copy()
+    g1 = env.unwrapped.tasks.goals[0].copy()
     env.reset(seed=1)
-    np.testing.assert_array_equal(g1, env.unwrapped.goals)
+    np.testing.assert_array_equal(g1, env.unwrapped.tasks.goals[0])
     dist = np.abs(np.diff(np.concatenate([[3.5], g1]))).sum()
     assert dist >= 10.0 - 1e-9 and ((g1 >= 2.0) & (g1 < 5.0)).all()
     env.reset(seed=2)
-    assert not np.array_equal(g1, env.unwrapped.goals)
+    assert not np.array_equal(g1, env.unwrapped.tasks.goals[0])
 
 
 def test_actions_are_clipped():
@@ -141,16 +141,16 @@ def test_actions_are_clipped():
 def test_floor_observation_sees_the_steps_below():
     env = make('DownStepper-v0')
     env.reset(seed=0)
-    u = env.unwrapped
-    x, y = u.com()
-    floor = u.floor()
+    u = env.unwrapped.tasks
+    x, y = u.com()[0]
+    floor = u.floor()[0]
     # start: columns -2..8 around x_com = 0.35; off-world columns see nothing (clipped 0.5); the top
     # step (top 1.0) lies y - 1.0 below
     assert floor.shape == (11,)
     np.testing.assert_allclose(floor[:2], 0.5)
     np.testing.assert_allclose(floor[2:], y - 1.0)
-    u._c = np.array([2.05, 0.95, 0.0, 0.0])          # above column 20 (top 1.0, right of it 0.9)
-    f = u.floor()
+    u._c = np.array([[2.05, 0.95, 0.0, 0.0]])        # above column 20 (top 1.0, right of it 0.9)
+    f = u.floor()[0]
     assert f[5] == pytest.approx(0.5) and f[6] == pytest.approx(0.05) and f[0] == pytest.approx(0.5)
 
 

@@ -40,6 +40,7 @@ class TaskBatch:
 
     Subclasses set ``task``, ``max_steps`` and implement :meth:`_observe` / :meth:`_reward` /
     :meth:`_start_state` over all worlds at once; ``obs_size(P)`` gives the observation length for P points.
+    The task's draws for world k (BidirectionalWalker's goals) come from ``np_random[k]`` (random if not given).
     World k's episode starts again with :meth:`reset_world`.  Episode length is the caller's (gymnasium's
     TimeLimit, or :class:`pgde_evaluator.vec_env.TaskVecEnv`).
     """
@@ -48,7 +49,7 @@ class TaskBatch:
     max_steps: int = 500
     memory: tuple = ('_x_prev',)    # the task's per-world values remembered from step to step, (K,) each
 
-    def __init__(self, body, n_worlds: int = 1, physics: sim.Physics = sim.PHYSICS):
+    def __init__(self, body, n_worlds: int = 1, physics: sim.Physics = sim.PHYSICS, np_random=None):
         if n_worlds < 1:
             raise ValueError(f'a task batch needs at least one world, got {n_worlds}')
         self.body = check_valid(body)
@@ -63,7 +64,9 @@ class TaskBatch:
         robot = self.worlds[0].robot
         self.n_points, self.n_actuators = len(robot.mesh.points), self.worlds[0].n_actuators
         self._robot_rows = self.batch.first[:, None] + robot.sl.start + np.arange(self.n_points)   # (K, P)
-        self.np_random = [np.random.default_rng() for _ in range(n_worlds)]
+        self.np_random = list(np_random) if np_random is not None else [np.random.default_rng() for _ in range(n_worlds)]
+        if len(self.np_random) != n_worlds:
+            raise ValueError(f'{len(self.np_random)} generators for {n_worlds} worlds')
         p0 = self.worlds[0].pos0[robot.sl]
         self._r0 = p0 - p0.mean(0)
         for name in self.memory:

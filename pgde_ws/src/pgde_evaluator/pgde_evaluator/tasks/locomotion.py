@@ -107,10 +107,10 @@ class BidirectionalWalker(TaskBatch):
     def obs_size(cls, n_points: int) -> int:
         return 5 + 2 * n_points
 
-    def __init__(self, body, n_worlds: int = 1, physics: sim.Physics = sim.PHYSICS):
+    def __init__(self, body, n_worlds: int = 1, physics: sim.Physics = sim.PHYSICS, np_random=None):
         self.goals = [None] * n_worlds                  # per world: its goal positions
         self.goal_index = np.zeros(n_worlds, dtype=np.int64)
-        super().__init__(body, n_worlds, physics)
+        super().__init__(body, n_worlds, physics, np_random)
 
     def _start_state(self, worlds):
         for k in worlds.tolist():
