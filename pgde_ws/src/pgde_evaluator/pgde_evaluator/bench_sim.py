@@ -100,6 +100,7 @@ def batch_table(sizes, runs: int, steps: int) -> dict:
     print(f'{"task/body":30s} {"batch":>6s} {"steps/s":>9s} {"ratio":>6s} {"chipmunk":>9s} {"x chipmunk":>10s}')
     for task, name in BATCH_CASES:
         body = BODIES[name]
+        batch_steps_per_second(task, body, 2, 20)          # warm-up: the kernels compiled or loaded, caches filled
         base = None
         for k in sizes:
             sps = statistics.median(batch_steps_per_second(task, body, k, steps, seed=r) for r in range(runs))

@@ -48,7 +48,8 @@ WARM_UP_STEPS = 512
 ProgressFn = Callable[[int, int, float], None]
 # Modules of this package that only measure or show the simulator: no fitness depends on them.
 # Everything else (sim, tasks, terrain, episodes, the controllers' fitting) is in the fingerprint.
-NOT_FITNESS_MODULES = ('bench_fidelity.py', 'bench_ppo.py', 'bench_sim.py', 'calibrate.py', 'evaluate.py',
+NOT_FITNESS_MODULES = ('bench_fidelity.py', 'bench_open_loop.py', 'bench_ppo.py', 'bench_sim.py', 'calibrate.py',
+                       'evaluate.py',
                        'fidelity.py', 'node.py', 'render.py')
 
 
@@ -97,14 +98,15 @@ def check_request(body, task: str, mode: str, steps: int) -> np.ndarray:
 
 def evaluate_body(body, task: str = DEFAULT_TASK, mode: str = DEFAULT_MODE, steps: Optional[int] = None,
                   seed: int = 0, progress: Optional[ProgressFn] = None,
-                  should_cancel: Optional[CancelFn] = None) -> EvaluationOutcome:
+                  should_cancel: Optional[CancelFn] = None, fit_options: Optional[dict] = None) -> EvaluationOutcome:
     """Fitness of ``body`` on ``task``: fit a controller with ``mode`` in ``steps`` env steps.
 
     ``steps`` None means ``DEFAULT_STEPS[mode]``.  ``progress(steps_done, total,
     mean_return)`` is called as fitting goes on; ``should_cancel()`` is polled and
     :class:`~pgde_evaluator.episodes.Cancelled` raised when it returns True.  Raises
     ``pgde_core.InvalidBodyError`` for a bad body and ``ValueError`` for an unknown
-    task or mode or a non-positive budget.
+    task or mode or a non-positive budget.  ``fit_options`` go to the mode's fitter as keywords (the benches'
+    baselines: ``make_envs`` for ppo, ``max_batch`` for open_loop).
     """
     if steps is None and mode in DEFAULT_STEPS:
         steps = DEFAULT_STEPS[mode]
@@ -114,11 +116,11 @@ def evaluate_body(body, task: str = DEFAULT_TASK, mode: str = DEFAULT_MODE, step
     if mode == 'ppo':
         from . import ppo
         fitness, controller = ppo.train_and_evaluate(body, task, int(steps), int(seed), clock, progress,
-                                                     should_cancel)
+                                                     should_cancel, **(fit_options or {}))
     else:
         from . import open_loop
         fitness, controller = open_loop.fit_and_evaluate(body, task, int(steps), int(seed), clock, progress,
-                                                         should_cancel)
+                                                         should_cancel, **(fit_options or {}))
     wall = time.perf_counter() - t0
     return EvaluationOutcome(fitness=float(fitness), env_steps=clock.steps, wall_time_s=wall,
                              sim_time_s=clock.seconds, learn_time_s=max(0.0, wall - clock.seconds),

@@ -72,13 +72,14 @@ class PeriodicGait:
         return a.astype(np.float32)
 
 
-def fit_and_evaluate(body, task, steps, seed, clock, progress=None, should_cancel=None):
+def fit_and_evaluate(body, task, steps, seed, clock, progress=None, should_cancel=None, max_batch=None):
     """Fit a gait with screened CEM in ``steps`` env steps, then score it.  Generations go on until the
     budget is spent; the last is cut short there, but every generation runs at least one whole episode
     (so the fit may overrun the budget by up to a quarter episode's screening and one whole episode).
     A generation's screening rollouts run as one batch of worlds, and so do its whole episodes
     (:func:`batch_returns`); the gaits run are those that one rollout after the other within the budget
-    would run, so the fit does not depend on the batching.
+    would run, so the fit does not depend on the batching.  ``max_batch`` caps a batch's worlds (1: one rollout
+    after the other, as a baseline for ``bench_open_loop``).
 
     Returns (fitness, controller).  Raises Cancelled when ``should_cancel`` says so.
     """
@@ -103,6 +104,7 @@ def fit_and_evaluate(body, task, steps, seed, clock, progress=None, should_cance
         returns = []
         while len(returns) < len(zs) and (clock.steps < steps or (first_always and not returns)):
             sure = max(1, math.ceil((steps - clock.steps) / max_steps))   # each uses max_steps at most
+            sure = sure if max_batch is None else min(sure, max_batch)
             chunk = zs[len(returns):len(returns) + sure]
             returns += batch_returns(body, task, chunk, fit_seed, clock, should_cancel, max_steps)
             report(returns)
