@@ -1,9 +1,8 @@
 """Run configuration of the evolution loop: every parameter, its default and why.
 
-One loop runs every method; a method is only a row of :data:`METHODS` (which
-operators make offspring, whether the ratio adapts, how the generator is asked).
-``PARAMETERS`` describes each field of :class:`EvolutionConfig`; the evolver node
-declares its ROS parameters from it.
+One loop runs every method; a method is only a row of methods.METHODS (which sources make
+offspring, the rule for p_m, how the generator is asked).  ``PARAMETERS`` describes each
+field of :class:`EvolutionConfig`; the evolver node declares its ROS parameters from it.
 """
 
 from __future__ import annotations
@@ -13,64 +12,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Dict, Mapping
 
-LABEL_MODES = ('soft', 'binary')
-
-
-@dataclass(frozen=True)
-class MethodSettings:
-    """What a method does each generation.
-
-    mutation:      offspring are made by mutating selected parents (N_m of them).
-    diffusion:     offspring are asked from the generator (N_d of them).
-    random_only:   every offspring is a random valid body (random search).
-    cppn_neat:     every offspring is a CPPN genome of NEAT's own population drawn as a body
-                   (EvoGym's CPPN-NEAT, pgde_evolver/cppn_neat.py); no mutation, no generator.
-    adaptive:      p_m follows eq. 11; otherwise p_m stays at ``fixed_p_m`` (None: config.p_m0).
-    label_mode:    preference labels the generator trains on ("soft" eq. 1, "binary" CDMEO).
-    use_confidence: confidence-scaled guidance (eq. 8); false gives lambda_t = lambda.
-    """
-    description: str
-    mutation: bool = True
-    diffusion: bool = True
-    random_only: bool = False
-    cppn_neat: bool = False
-    adaptive: bool = True
-    fixed_p_m: float | None = None
-    label_mode: str = 'soft'
-    use_confidence: bool = True
-    use_guidance: bool = True
-
-
-METHODS: Dict[str, MethodSettings] = {
-    'pgde': MethodSettings('PGDE: soft preferences, confidence-scaled guidance, adaptive ratio (eq. 9-12)'),
-    'cdmeo': MethodSettings('CDMEO: binary labels (top fraction = 1), plain guidance, fixed ratio p_m0',
-                            adaptive=False, label_mode='binary', use_confidence=False),
-    'ga': MethodSettings('GA: mutation only (EvoGym GA mutation), no generator',
-                         diffusion=False, adaptive=False, fixed_p_m=1.0),
-    'random': MethodSettings('Random search: every offspring a random valid body (EvoGym sampler)',
-                             mutation=False, diffusion=False, random_only=True, adaptive=False, fixed_p_m=0.0),
-    'cppn-neat': MethodSettings('CPPN-NEAT: NEAT (neat-python) evolves CPPN genomes drawn as bodies (EvoGym '
-                                'examples/cppn_neat configuration, NEAT population = offspring_per_generation)',
-                                mutation=False, diffusion=False, cppn_neat=True, adaptive=False, fixed_p_m=0.0),
-    'pgde-no-conf': MethodSettings('PGDE without confidence scaling (lambda_t = lambda)', use_confidence=False),
-    'pgde-fixed-ratio': MethodSettings('PGDE without the adaptive ratio (p_m fixed at p_m0)', adaptive=False),
-    'pgde-binary': MethodSettings('PGDE without soft preferences (binary labels)', label_mode='binary'),
-    # CDMEO with one of PGDE's three parts: whether a part helps only together with another one
-    # (docs/bench.md, "Making PGDE work", PlatformJumper-v0). Not in the paper's tables.
-    'cdmeo-adaptive-ratio': MethodSettings('CDMEO with the adaptive ratio (eq. 11)',
-                                           label_mode='binary', use_confidence=False),
-    'cdmeo-conf': MethodSettings('CDMEO with confidence-scaled guidance (eq. 8)', adaptive=False,
-                                 label_mode='binary'),
-    'cdmeo-soft-pref': MethodSettings('CDMEO with soft preferences (eq. 1)', adaptive=False, use_confidence=False),
-}
-
-# Constants of the loop that are not run parameters (one place, documented).
-# A mutation slot whose parent gives no valid new child in mutation_max_tries draws another
-# parent, at most this many times, before the slot is filled with a random valid new body.
-PARENT_ATTEMPTS = 5
-# Draws of EvoGym's random sampler for one body not yet seen before giving up (the 5x5 space
-# has ~10^17 valid bodies, so a repeat is rare; the cap only guards a degenerate tiny grid).
-RANDOM_BODY_ATTEMPTS = 1000
+from .methods import METHODS, Method
 
 
 @dataclass
@@ -101,7 +43,8 @@ class EvolutionConfig:
     record_dir: str = 'pgde_runs'
 
     @property
-    def settings(self) -> MethodSettings:
+    def settings(self) -> Method:
+        """The method's row."""
         return METHODS[self.method]
 
     @property
@@ -196,7 +139,7 @@ class EvolutionConfig:
 # Description of every parameter, with the reason for its default (the node declares ROS
 # parameters from this table; docs/evolver.md repeats it).
 PARAMETERS: Dict[str, str] = {
-    'method': 'Method: ' + ', '.join(METHODS) + ' (see METHODS).',
+    'method': 'Method: ' + ', '.join(METHODS) + ' (see methods.METHODS).',
     'task': 'Task id passed to the evaluators, e.g. "pgde/Walker-v0".',
     'seed': 'Run seed; every random choice and every evaluation seed derive from it (and the generation).',
     'budget': 'Total fitness evaluations, initial population included; failed ones count. '

@@ -7,7 +7,7 @@ its 5 outputs (empty, rigid, soft, horizontal, vertical actuator).  Genomes whos
 invalid (disconnected, no actuator) or already seen are replaced by fresh genomes before
 anything is evaluated, as EvoGym's constraint check does.
 
-How the loop drives it (loop.py, generation g >= 1 of a cppn-neat run):
+How the loop drives it (sources.CppnOffspring, generation g >= 1 of a cppn-neat run):
 
     CppnNeat.offspring(g, summaries)   -> the valid, new bodies of NEAT generation g - 1
         g == 1: NEAT's initial genome population (pop_size = offspring_per_generation)

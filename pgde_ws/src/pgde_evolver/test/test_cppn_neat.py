@@ -1,5 +1,6 @@
 """CPPN-NEAT as an offspring source of the one loop: decoding, determinism, resume, invalid genomes."""
 
+import math
 import random
 
 import numpy as np
@@ -11,6 +12,7 @@ from pgde_evolver.bag import read_run
 from pgde_evolver.config import METHODS, EvolutionConfig
 from pgde_evolver.cppn_neat import CppnNeat, CppnNeatMismatch
 from pgde_evolver.loop import RunState, run_evolution
+from pgde_evolver.ratio import NoRatio
 from pgde_evolver.recording import BagRecorder
 
 CFG = dict(method='cppn-neat', budget=60, seed=9, run_id='cppn')
@@ -24,7 +26,7 @@ def run(fakes, evaluator=None, resume=None, observers=(), **params):
 
 def key(summaries):
     """What must be equal between two runs (wall times and notes aside; repr: NaN equals NaN)."""
-    return [(s.index, [c.id for c in s.population], list(s.population_fitness), s.p_m, s.n_m, s.n_d,
+    return [(s.index, [c.id for c in s.population], list(s.population_fitness), repr(s.p_m), s.n_m, s.n_d,
              s.evaluations_used, [(r.candidate.id, r.candidate.origin, r.candidate.seed, r.ok, repr(r.fitness))
                                   for r in s.offspring])
             for s in summaries]
@@ -32,8 +34,7 @@ def key(summaries):
 
 def test_method_row():
     s = METHODS['cppn-neat']
-    assert s.cppn_neat and not s.mutation and not s.diffusion and not s.random_only and not s.adaptive
-    assert s.fixed_p_m == 0.0
+    assert s.sources == ('cppn',) and isinstance(s.ratio, NoRatio) and not s.diffusion and not s.adaptive
 
 
 def test_neat_config_follows_the_loop():
@@ -95,7 +96,7 @@ def test_run_uses_the_budget_and_only_cppn_offspring(fakes):
     assert [r.candidate.origin for r in result.summaries[0].offspring] == ['init'] * 10
     for s in result.summaries[1:]:
         assert {r.candidate.origin for r in s.offspring} == {'cppn'}
-        assert (s.p_m, s.n_m, s.n_d) == (0.0, 0, 0) and len(s.population) == cfg.population_size
+        assert math.isnan(s.p_m) and (s.n_m, s.n_d) == (0, 0) and len(s.population) == cfg.population_size
     assert len(result.summaries[-1].offspring) == 7  # the short last generation takes the first 7 offers
     best = [s.best_fitness for s in result.summaries]
     assert best == sorted(best) and best[-1] > best[0]

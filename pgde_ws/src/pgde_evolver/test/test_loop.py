@@ -7,8 +7,9 @@ import pytest
 
 from pgde_core import body_hash, is_valid
 from pgde_evolver.config import METHODS, PARAMETERS, EvolutionConfig
-from pgde_evolver.loop import (Candidate, EvalResult, GenerationSummary, RunResult, allocate, next_p_m,
-                               run_evolution, select)
+from pgde_evolver.loop import Candidate, EvalResult, GenerationSummary, RunResult, run_evolution
+from pgde_evolver.ratio import allocate
+from pgde_evolver.selection import select
 
 
 def run(fakes, progress=None, evaluator=None, generator=None, observers=(), **params):
@@ -56,7 +57,7 @@ def test_in_process_run_improves_and_keeps_invariants(fakes):
             assert all(len(r.candidate.parent_ids) == 1 for r in s.offspring if r.candidate.origin == 'mutation')
     # the ratio actually recorded follows eq. 11-12
     for prev, cur in zip(result.summaries, result.summaries[1:]):
-        assert cur.p_m == next_p_m(prev.p_m, prev.delta, prev.index, cfg)
+        assert cur.p_m == cfg.settings.ratio.next_p_m(prev.p_m, prev.delta, prev.index, cfg)
         assert (cur.n_m, cur.n_d) == allocate(10, cur.p_m)
     # the generator saw the latest evaluated batch last, and every earlier one, oldest first
     for call in gen.calls:
@@ -104,6 +105,7 @@ def test_random_never_mutates_nor_generates(fakes):
     assert gen.calls == []
     assert {r.candidate.origin for s in result.summaries[1:] for r in s.offspring} == {'random'}
     assert all(r.candidate.parent_ids == () for r in all_results(result))
+    assert all(math.isnan(s.p_m) and (s.n_m, s.n_d) == (0, 0) for s in result.summaries)  # no ratio: p_m none
 
 
 @pytest.mark.parametrize('method, label_mode, use_confidence, adaptive', [

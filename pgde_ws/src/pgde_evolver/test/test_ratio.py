@@ -5,14 +5,15 @@ import math
 import pytest
 
 from pgde_evolver.config import EvolutionConfig
-from pgde_evolver.loop import allocate, initial_p_m, next_p_m, window_delta
+from pgde_evolver.ratio import adapt, allocate, best_fitness, p_m_text, window_delta
 
 
 def ratio_sequence(best, config):
-    """p_m(0..len(best)) from b(0..) the way the loop applies eq. 10-11."""
-    p = [initial_p_m(config)]
+    """p_m(0..len(best)) from b(0..) the way the loop applies eq. 10-11 (the method's ratio rule)."""
+    rule = config.settings.ratio
+    p = [rule.initial_p_m(config)]
     for g in range(len(best)):
-        p.append(next_p_m(p[-1], window_delta(best, g, config.window), g, config))
+        p.append(rule.next_p_m(p[-1], window_delta(best, g, config.window), g, config))
     return p
 
 
@@ -46,17 +47,29 @@ def test_mixed_sequence_by_hand():
 
 
 def test_epsilon_is_the_threshold():
-    assert next_p_m(0.5, 1e-3, 5, CFG) == 0.6           # Delta >= eps: improvement
-    assert next_p_m(0.5, 0.999e-3, 5, CFG) == 0.4       # Delta < eps: stagnation
-    assert next_p_m(0.5, math.nan, 5, CFG) == 0.4       # no fitness in the window: stagnation
+    assert adapt(0.5, 1e-3, 5, CFG) == 0.6           # Delta >= eps: improvement
+    assert adapt(0.5, 0.999e-3, 5, CFG) == 0.4       # Delta < eps: stagnation
+    assert adapt(0.5, math.nan, 5, CFG) == 0.4       # no fitness in the window: stagnation
 
 
-@pytest.mark.parametrize('method', ['cdmeo', 'pgde-fixed-ratio', 'ga', 'random', 'cppn-neat'])
+def test_b_is_the_best_of_the_population():
+    assert best_fitness([1.0, 3.5, 2.0]) == 3.5 and math.isnan(best_fitness([]))  # eq. 9
+
+
+@pytest.mark.parametrize('method', ['cdmeo', 'pgde-fixed-ratio', 'ga'])
 def test_fixed_ratio_methods_never_change_p_m(method):
     cfg = EvolutionConfig(method=method)
     p = ratio_sequence([0.1 * g for g in range(10)], cfg)
     assert len(set(p)) == 1
-    assert p[0] == {'ga': 1.0, 'random': 0.0, 'cppn-neat': 0.0}.get(method, cfg.p_m0)
+    assert p[0] == {'ga': 1.0}.get(method, cfg.p_m0)
+
+
+@pytest.mark.parametrize('method', ['random', 'cppn-neat'])
+def test_methods_without_a_ratio_record_none(method):
+    cfg = EvolutionConfig(method=method)
+    assert all(math.isnan(p) for p in ratio_sequence([0.1 * g for g in range(10)], cfg))
+    assert cfg.settings.ratio.split(10, math.nan) == (0, 0)
+    assert p_m_text(math.nan) == 'none' and p_m_text(0.0) == '0.00' and p_m_text(0.3) == '0.30'
 
 
 def test_allocation_floor_on_the_eta_grid():
