@@ -23,6 +23,7 @@ from .loop import Candidate, EvalResult, GenerationSummary, RunState
 from .messages import (MESSAGE_TYPES, TOPIC_BEST_BODY_IMAGE, TOPIC_CANDIDATES, TOPIC_EVALUATIONS,
                        TOPIC_GENERATION, TOPIC_GENERATOR_REPORT, TOPIC_RUN_INFO, TOPICS, batch_from_msg,
                        evaluation_from_msg, report_from_msg, run_info_from_msg, summary_from_msg, type_name)
+from .ratio import p_m_text
 from .streams import evaluation_seed
 
 # A record longer than this is taken as corruption (a whole bag of a 200-evaluation run is ~1 MB).
@@ -166,7 +167,8 @@ def summary_table(contents: BagContents) -> str:
     for s in contents.summaries:
         failed = sum(not r.ok for r in s.offspring)
         rows.append(f'{s.index:4d} {s.evaluations_used:6d} {s.best_fitness:10.4f} {s.mean_fitness:10.4f} '
-                    f'{s.delta:9.4f} {s.p_m:5.2f} {s.n_m:4d} {s.n_d:4d} {failed:6d} {s.wall_time_s:9.1f}  {s.note}')
+                    f'{s.delta:9.4f} {p_m_text(s.p_m):>5} {s.n_m:4d} {s.n_d:4d} {failed:6d} {s.wall_time_s:9.1f}  '
+                    f'{s.note}')
     if not contents.summaries:
         rows.append('(no complete generation)')
     if contents.error:

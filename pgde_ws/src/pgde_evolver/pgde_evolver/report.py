@@ -43,7 +43,10 @@ def plot_ratio(summaries, path):
     import matplotlib.pyplot as plt
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
     g = [s.index for s in summaries]
-    ax1.step(g, [s.p_m for s in summaries], where='mid', marker='o')
+    p_m = [s.p_m for s in summaries]
+    ax1.step(g, p_m, where='mid', marker='o')
+    if all(np.isnan(p_m)):  # a method without a ratio (random search, CPPN-NEAT) records p_m as NaN
+        ax1.text(0.5, 0.5, 'no ratio (p_m none)', transform=ax1.transAxes, ha='center', va='center')
     ax1.set_ylabel('p_m')
     ax1.set_ylim(-0.05, 1.05)
     ax1.grid(alpha=0.3)
