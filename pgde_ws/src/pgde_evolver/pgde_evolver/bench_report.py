@@ -46,11 +46,7 @@ ORDER = ('pgde', 'cdmeo', 'ga', 'random')
 PM_PLOT_OFFSET = 0.01
 # What a run is measured by: the final best fitness, and the sample efficiency of the search.
 METRICS = {'best': 'final best fitness', 'auc': 'area under the best-so-far curve / budget'}
-TITLES = {'random': 'Random', 'ga': 'GA', 'cppn-neat': 'CPPN-NEAT', 'cdmeo': 'CDMEO', 'pgde': 'PGDE',
-          'pgde-no-conf': 'PGDE w/o Conf.',
-          'pgde-fixed-ratio': 'PGDE w/o Adaptive Ratio', 'pgde-binary': 'PGDE w/o Soft Pref.',
-          'cdmeo-adaptive-ratio': 'CDMEO + Adaptive Ratio', 'cdmeo-conf': 'CDMEO + Conf.',
-          'cdmeo-soft-pref': 'CDMEO + Soft Pref.'}
+TITLES = {name: method.title for name, method in METHODS.items()}
 
 
 @dataclass
