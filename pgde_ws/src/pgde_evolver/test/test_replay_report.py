@@ -11,6 +11,8 @@ from pgde_evolver.loop import run_evolution
 from pgde_evolver.recording import BagRecorder
 
 PARAMS_DIR = Path(__file__).resolve().parents[1] / 'params'
+# A random-search run recorded before methods without a ratio recorded p_m as NaN (it has 0.0).
+OLD_RANDOM_BAG = Path(__file__).resolve().parents[4] / 'docs/results/bench-standard/bags/Pusher-v0/random/seed0.mcap'
 
 
 @pytest.fixture(scope='module')
@@ -47,6 +49,24 @@ def test_report_writes_pictures(bag, tmp_path, capsys):
         data = (out / name).read_bytes()
         assert data and (name.endswith('.txt') or data[:8] == b'\x89PNG\r\n\x1a\n')
     assert 'no GIF' in capsys.readouterr().out
+
+
+def test_a_method_without_a_ratio_reads_as_none_and_old_bags_as_before(tmp_path, fakes, capsys):
+    from pgde_evolver.bench_report import record_of
+    path = tmp_path / 'random.mcap'
+    with BagRecorder(path) as rec:
+        run_evolution(EvolutionConfig(method='random', budget=30, seed=1, run_id='rnd'), fakes.Evaluator().evaluate,
+                      None, observers=[rec], progress=None)
+    assert replay.main([str(path), '--summary']) == 0
+    rows = capsys.readouterr().out.splitlines()[2:]
+    assert len(rows) == 3 and all(row.split()[5:8] == ['none', '0', '0'] for row in rows)  # p_m N_m N_d
+    assert report.main([str(path), '--out', str(tmp_path / 'report'), '--gif-mode', 'none']) == 0
+    assert (tmp_path / 'report' / 'ratio.png').read_bytes()[:4] == b'\x89PNG'
+    assert all(p != p for p in record_of(path).p_m)  # NaN: the bench draws p_m of adaptive runs only
+    capsys.readouterr()
+    assert replay.main([str(OLD_RANDOM_BAG), '--summary']) == 0
+    old = capsys.readouterr().out.splitlines()[2:]
+    assert old and all(row.split()[5] == '0.00' for row in old)
 
 
 def test_body_image_uses_evogym_colours():
