@@ -58,8 +58,8 @@ FREE_BODIES = [([[0, 1], [3, 3]], 1.1, 0.5), ([[0, 1], [3, 3]], 1.0, 0.2), ([[0,
 
 
 def gait_action(gait, rows, cols, t, amplitude=0.5, period_scale=1.0):
-    """The reference's gait formula (docs/simulator.md, "EvoGym's reference data"); ``amplitude`` and ``period_scale``
-    perturb it (the reference's own: 0.5 and 1)."""
+    """The reference's gait formula (docs/simulator.md, "EvoGym's reference data"); ``amplitude`` and
+    ``period_scale`` perturb it (the reference's own: 0.5 and 1)."""
     if gait['period'] is None:
         return np.ones(len(rows))
     phase = {'col': 2 * np.pi * cols / 5, 'row': 2 * np.pi * rows / 5, 'zero': 0 * cols}[gait['phase_mode']]
