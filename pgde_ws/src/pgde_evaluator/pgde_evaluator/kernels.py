@@ -62,7 +62,7 @@ def limits(state, ends, fixed, low, high, half_share, move, count, row_world, ch
 
 @_jit
 def friction_coefficients(state, rows, at_rest, per_speed, out):
-    """World._set_friction's coefficient of each moving mesh point (state rows ``rows``), once per env step:
+    """WorldBatch.step's friction coefficient of each moving mesh point (state rows ``rows``), once per env step:
     ``at_rest`` + ``per_speed`` x the point's speed, into ``out``."""
     for k in range(len(rows)):
         vx, vy = state[rows[k], 2], state[rows[k], 3]

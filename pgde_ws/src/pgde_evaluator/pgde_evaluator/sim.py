@@ -1,7 +1,7 @@
 """Voxel soft-body simulator with EvoGym's semantics, on pymunk (Chipmunk2D).
 
-Model (what EvoGym computes, shared/calibration/README.md; measured against EvoGym itself by
-``python -m pgde_evaluator.bench_fidelity``, docs/simulator.md):
+Model (what EvoGym computes, docs/simulator.md "EvoGym's physics"; measured against EvoGym itself by
+``bench_fidelity``, docs/simulator.md):
 
 * a point mass at every voxel corner, shared by voxels that meet there through an edge (two
   voxels that touch only at that corner each have a point there, as in EvoGym);
@@ -25,16 +25,18 @@ Model (what EvoGym computes, shared/calibration/README.md; measured against EvoG
 Route: every point mass is a pymunk ``Body`` (infinite moment: points do not spin) carrying a
 ``Circle`` for contacts; Chipmunk's C solver does the springs and contacts of each substep, loops
 compiled with numba (:mod:`kernels`) the travel limits, the robot's self-contact and the terrain's
-corners after it (every body's position and velocity read with one batch call, written back with one
-when something moved); once per env step Python sets the
-actuated rest lengths and every point's friction, and reads all positions/velocities.
+corners after it.  Worlds are stepped in batches (:class:`WorldBatch`; a world alone is a batch of one):
+each world in a Chipmunk space of its own, every body of every world a row of one state array, read
+with one C call per space after each substep and written back where a rule moved something
+(:mod:`chipmunk_io`), the rules run once over all the worlds' rows; once per env step the actuated rest
+lengths and every point's friction are set for all worlds in one pass.
 
 Contacts: a point's circle has a small radius ``Physics.point_radius`` (a circle rounds every corner it
 meets by its radius, and EvoGym's voxels have sharp ones); fixed terrain (and the robot-facing shape of a
 rigid object) is inset by that radius, and a soft object meets the robot at thick segments along its outer
 edges that follow the object's points (:class:`ObjectSurface`), so a point touches everything at the true
 voxel surface, as EvoGym's point-in-voxel test does.  Friction on voxels is EvoGym's drag, viscous and
-proportional to the load (:meth:`World._set_friction`); on the ground plane it is Coulomb friction 2.
+proportional to the load (:meth:`WorldBatch.step`); on the ground plane it is Coulomb friction 2.
 
 Units are EvoGym's: one voxel is 0.1 long, point mass 1.0, gravity 110, one env step is 0.003 s
 of simulated time, so rewards, thresholds and velocities come out on EvoGym's scale.  This
@@ -82,7 +84,7 @@ FLOOR_FRICTION = 2.0
 # step (a quarter voxel more: 8 m/s for 3 ms, ``STEP_TRAVEL``).  SelfContact tests only the nearer pairs.
 STEP_TRAVEL = 0.025
 SELF_CONTACT_REACH = 0.1 + STEP_TRAVEL
-# EvoGym's penalty contact (shared/calibration/README.md), for a terrain corner inside a robot voxel: a force of
+# EvoGym's penalty contact (docs/simulator.md, "EvoGym's physics"), for a terrain corner inside a robot voxel: a force of
 # CORNER_STIFFNESS x (CORNER_OFFSET + depth) on the voxel's edge, less CORNER_DAMPING x the edge's speed away
 # from the corner, never pulling, half on each end (TerrainCorners).  EvoGym's constants, no fitted one: it
 # builds up with depth over substeps where a push out at once with the velocity reversed stalled voxels that
