@@ -14,9 +14,10 @@ Set up the venvs (outside the project; nothing goes into the project's .venv):
     # jax-evogym (github btgaskin/jax-evogym; not on PyPI; needs Python >= 3.11; pins jax/jaxlib 0.9.0.1)
     PYENV_VERSION=3.11.7 python3.11 -m venv /tmp/jax-venv
     /tmp/jax-venv/bin/pip install jax==0.9.0.1 jaxlib==0.9.0.1 numpy     # plain CPU wheels, no CUDA
-    # and its source checked out at /tmp/jax-evogym (put on PYTHONPATH as /tmp/jax-evogym/src; not pip-installed)
+    # and its source at /tmp/jax-evogym (git clone; put on PYTHONPATH as /tmp/jax-evogym/src, not pip-installed)
 
-Run (about a minute per peer; the machine it ran on had two cores shared with other jobs):
+Run (EvoGym about 40 s; jax-evogym about 30 min, most of it at batch 64, on a core shared with other jobs;
+peak memory about 6.3 GB):
 
     python3 lab/scripts/peer_speed.py --evogym-python /tmp/evogym-venv/bin/python \\
         --jax-python /tmp/jax-venv/bin/python --jax-evogym-src /tmp/jax-evogym/src \\
@@ -39,9 +40,14 @@ each, after an untimed warm-up (which includes JAX's compilation).  Each subproc
 speed_bot is EvoGym's speed_bot.json body as the PGDE project defines it (pgde_core.SPEED_BOT, row 0 on top:
 types 0 empty, 1 rigid, 2 soft, 3 horizontal, 4 vertical actuator); it is copied below, not imported.
 
+``--jax-max-triples N`` sizes jax-evogym's collision-triple buffers to N slots instead of its default 131072
+(not the library's default; shows what the fixed buffer costs).  ``--check-steps N`` also steps both peers N env steps from reset under one random action sequence and compares
+the robot's mean point (in voxels) step by step: how close jax-evogym's physics is to EvoGym's on this body.
+
 If a peer cannot be run, its entry in the output holds the error (the subprocess's exit status and the tail of
-its stderr) instead of figures.  On 2026-12-25 jax-evogym's source could not be brought to the machine (see
-lab/results/peer-speed/README.md), so its entry there is such an error.
+its stderr) instead of figures.  On 2026-12-25 no git snapshot of jax-evogym could be had on the machine; the
+figures in lab/results/peer-speed/ come from a copy of its Walker-v0 code path rebuilt from stored source text
+(that README says how, and what was left out).
 """
 
 import argparse
@@ -131,6 +137,10 @@ JAX_SNIPPET = TIMING + r'''
 import jax, jax.numpy as jnp
 from jax_evogym import WalkerV0
 
+if job.get('max_triples'):
+    # not the library's default: its collision buffers (constants.MAX_TRIPLES = 131072 slots) sized down
+    import jax_evogym.build as _build
+    _build.instantiate_world.__kwdefaults__['max_triples'] = int(job['max_triples'])
 env = WalkerV0(np.array(job['body']))
 n_act = int(env.n_actuators)
 _, state0 = env.reset()
@@ -168,6 +178,9 @@ def physics():
         out['substep_dt'] = float(np.asarray(env.constants.dt))
         code = int(np.asarray(env.constants.integrator))
         out['integrator'] = getattr(JC, 'INTEGRATOR_CODE_TO_NAME', {}).get(code, code)
+        cd = env.collision_data
+        out['collision_triples'] = dict(real=int(cd.n_triples), slots=int(cd.triple_i.shape[0]),
+                                        self_real=int(cd.n_self_triples), self_slots=int(cd.self_triple_i.shape[0]))
     except Exception as exc:  # an alpha library's internals may move
         out['physics_info_error'] = repr(exc)
     return out
@@ -185,7 +198,7 @@ for batch in job['batches']:
         carry[0] = step_fn(carry[0])
         jax.block_until_ready(carry[0])
 
-    for _ in range(max(1, job['warmup_env_steps'] // (batch * job.get('per_call', 1)))):
+    for _ in range(job['jax_warmup_calls']):
         batch_step()
     r = timed_runs(batch_step, batch)
     mode = (f'one jitted call per batch step' if job.get('per_call', 1) == 1
@@ -201,13 +214,55 @@ print(json.dumps(dict(version=getattr(__import__('jax_evogym'), '__version__', '
 '''
 
 
+# --check-steps: the same action sequence in both peers from reset; the robot's mean point (x, y) in voxels
+# after each env step, to see how far jax-evogym's physics is from EvoGym's on this body.
+EVOGYM_TRAJ = r"""
+import json, sys
+import numpy as np
+import gymnasium as gym
+import evogym.envs  # noqa: F401
+job = json.loads(sys.argv[1])
+env = gym.make(job['task'], body=np.array(job['body']))
+env.reset(seed=0)
+sim = env.unwrapped.sim
+def com():
+    p = sim.object_pos_at_time(sim.get_time(), 'robot')
+    return [float(p[0].mean()), float(p[1].mean())]
+out = [com()]
+for a in job['actions']:
+    env.step(np.array(a))
+    out.append(com())
+print(json.dumps(dict(com_voxels=out)))
+"""
+
+JAX_TRAJ = r"""
+import json, sys
+import numpy as np
+import jax.numpy as jnp
+from jax_evogym import WalkerV0
+from jax_evogym import constants as JC
+job = json.loads(sys.argv[1])
+env = WalkerV0(np.array(job['body']))
+_, state = env.reset()
+idx = np.asarray(env.robot_point_indices)
+def com(st):
+    p = np.asarray(st.sim_state.positions)[idx] / JC.CELL_SIZE
+    return [float(p[:, 0].mean()), float(p[:, 1].mean())]
+out = [com(state)]
+for a in job['actions']:
+    _, state, _, _ = env.step(state, jnp.asarray(a, dtype=jnp.float32))
+    out.append(com(state))
+print(json.dumps(dict(com_voxels=out)))
+"""
+
+
 def run_peer(name, python, snippet, job, cpu, extra_env, timeout):
     """Run ``snippet`` under ``python`` pinned to core ``cpu``; its JSON, or the error in a dict."""
     env = dict(os.environ, **ONE_THREAD_ENV, **extra_env)
     cmd = [python, '-c', snippet, json.dumps(job)]
     if cpu is not None and shutil.which('taskset'):
         cmd = ['taskset', '-c', str(cpu)] + cmd
-    entry = dict(simulator=name, python=python, command_prefix=cmd[:3] if cpu is not None else cmd[:1],
+    entry = dict(simulator=name, python=python, command=' '.join(cmd[:-2] + ['<snippet>', '<job>']),
                  env={k: v for k, v in extra_env.items()})
     if not Path(python).exists():
         return dict(entry, error=f'interpreter not found: {python}')
@@ -224,6 +279,28 @@ def run_peer(name, python, snippet, job, cpu, extra_env, timeout):
     except (ValueError, IndexError):
         return dict(entry, error='no JSON on stdout', stdout_tail=proc.stdout[-2000:],
                     stderr_tail=proc.stderr.strip()[-2000:])
+
+
+def trajectory_check(args, cpu, jax_env):
+    """Both peers from reset under one action sequence; the robot's mean point per env step, in voxels."""
+    import random
+    rng = random.Random(0)
+    n_act = sum(v in (3, 4) for row in SPEED_BOT for v in row)
+    actions = [[round(rng.uniform(ACTION_LOW, ACTION_HIGH), 4) for _ in range(n_act)]
+               for _ in range(args.check_steps)]
+    job = dict(task=TASK, body=SPEED_BOT, actions=actions)
+    print(f'trajectory check, {args.check_steps} steps ...', file=sys.stderr)
+    evo = run_peer('evogym', args.evogym_python, EVOGYM_TRAJ, job, cpu, {}, args.timeout)
+    jx = run_peer('jax-evogym', args.jax_python, JAX_TRAJ, job, cpu, jax_env, args.timeout)
+    out = dict(steps=args.check_steps, actions='uniform [0.6, 1.6], random.Random(0)', evogym=evo, jax_evogym=jx)
+    if 'com_voxels' in evo and 'com_voxels' in jx:
+        a, b = evo['com_voxels'], jx['com_voxels']
+        dx = [abs(p[0] - q[0]) for p, q in zip(a, b)]
+        dy = [abs(p[1] - q[1]) for p, q in zip(a, b)]
+        out['max_abs_diff_voxels'] = dict(x=round(max(dx), 4), y=round(max(dy), 4))
+        out['final_com_voxels'] = dict(evogym=[round(v, 4) for v in a[-1]], jax_evogym=[round(v, 4) for v in b[-1]])
+        out['initial_com_voxels'] = dict(evogym=[round(v, 4) for v in a[0]], jax_evogym=[round(v, 4) for v in b[0]])
+    return out
 
 
 def machine():
@@ -251,9 +328,18 @@ def main(argv=None):
     ap.add_argument('--runs', type=int, default=3)
     ap.add_argument('--min-seconds', type=float, default=2.0, help='CPU seconds of each timed run, at least')
     ap.add_argument('--warmup-env-steps', type=int, default=200)
+    ap.add_argument('--jax-warmup-calls', type=int, default=1,
+                    help='untimed jitted calls after the first (compiling) one, per batch size')
+    ap.add_argument('--jax-max-triples', type=int, default=0,
+                    help="size jax-evogym's collision-triple buffers to N slots instead of its default 131072 "
+                         '(not the library default; to see what the fixed buffer costs)')
     ap.add_argument('--jax-scan', type=int, default=0, help='also time N batch steps per jitted call (lax.scan)')
     ap.add_argument('--cpu', type=int, default=0, help='core to pin each subprocess to (taskset); -1: none')
-    ap.add_argument('--timeout', type=int, default=1800, help='seconds per peer subprocess')
+    ap.add_argument('--timeout', type=int, default=3600, help='seconds per peer subprocess')
+    ap.add_argument('--check-steps', type=int, default=0,
+                    help='also step both peers N env steps with the same random actions and compare the '
+                         "robot's mean point (skips the speed runs with --check-only)")
+    ap.add_argument('--check-only', action='store_true', help='only the --check-steps comparison')
     ap.add_argument('--out', help='write the JSON here (also printed)')
     args = ap.parse_args(argv)
     cpu = None if args.cpu < 0 else args.cpu
@@ -263,25 +349,33 @@ def main(argv=None):
     report = dict(question=__doc__.splitlines()[0], task=TASK, body='speed_bot', body_grid=SPEED_BOT,
                   actions=f'uniform [{ACTION_LOW}, {ACTION_HIGH}] per actuator per env step',
                   timing=f'median of {args.runs} runs of >= {args.min_seconds} s process CPU time each, after '
-                         f'a warm-up of about {args.warmup_env_steps} env steps (and JIT compile) per batch size',
+                         f'a warm-up per batch size: EvoGym about {args.warmup_env_steps} env steps; jax-evogym '
+                         f'the first (compiling) call and {args.jax_warmup_calls} more',
                   pinned_core=cpu, threads='one (OMP/MKL/OpenBLAS=1; XLA: ' + XLA_ONE_THREAD + ')',
                   started_utc=time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()), machine=machine(), peers=[])
-    if args.only in (None, 'evogym'):
+    speed = not args.check_only
+    if speed and args.only in (None, 'evogym'):
         print('EvoGym ...', file=sys.stderr)
         report['peers'].append(run_peer('evogym', args.evogym_python, EVOGYM_SNIPPET, job, cpu, {}, args.timeout))
-    if args.only in (None, 'jax'):
-        src = str(Path(args.jax_evogym_src).resolve())
-        jax_env = {'XLA_FLAGS': XLA_ONE_THREAD, 'JAX_PLATFORMS': 'cpu', 'CUDA_VISIBLE_DEVICES': '',
-                   'PYTHONPATH': src + (os.pathsep + os.environ['PYTHONPATH'] if 'PYTHONPATH' in os.environ
-                                        else '')}
+    src = str(Path(args.jax_evogym_src).resolve())
+    jax_env = {'XLA_FLAGS': XLA_ONE_THREAD, 'JAX_PLATFORMS': 'cpu', 'CUDA_VISIBLE_DEVICES': '',
+               'PYTHONPATH': src + (os.pathsep + os.environ['PYTHONPATH'] if 'PYTHONPATH' in os.environ else '')}
+    if speed and args.only in (None, 'jax'):
         modes = [1] + ([args.jax_scan] if args.jax_scan > 1 else [])
         for per_call in modes:
             print(f'jax-evogym (batch steps per call: {per_call}) ...', file=sys.stderr)
-            entry = run_peer('jax-evogym', args.jax_python, JAX_SNIPPET, dict(job, per_call=per_call), cpu,
+            entry = run_peer('jax-evogym', args.jax_python, JAX_SNIPPET,
+                             dict(job, per_call=per_call, jax_warmup_calls=args.jax_warmup_calls,
+                                  max_triples=args.jax_max_triples), cpu,
                              jax_env, args.timeout)
             entry['jax_evogym_src'] = src
+            if not (Path(src) / 'jax_evogym' / '__init__.py').exists():
+                entry['source_missing'] = f'no jax_evogym package under {src}'
             entry['batch_steps_per_call'] = per_call
+            entry['collision_triple_slots'] = args.jax_max_triples or 'library default (131072)'
             report['peers'].append(entry)
+    if args.check_steps > 0:
+        report['trajectory_check'] = trajectory_check(args, cpu, jax_env)
     report['finished_utc'] = time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())
     text = json.dumps(report, indent=1)
     print(text)
