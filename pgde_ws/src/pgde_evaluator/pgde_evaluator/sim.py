@@ -92,6 +92,9 @@ SELF_CONTACT_REACH = 0.1 + STEP_TRAVEL
 CORNER_STIFFNESS = 2.1e6
 CORNER_OFFSET = 0.005
 CORNER_DAMPING = 140.0
+# A batch of worlds steps them in groups of at most this many bodies (rows) in all, one world at least: a group's
+# substeps then stay within the CPU's caches (WorldBatch; bench_sim --batch measures it).
+GROUP_ROWS = 512
 
 
 @dataclass(frozen=True)
@@ -727,30 +730,14 @@ class World:
         return bool(np.isfinite(self.pos).all() and np.isfinite(self.vel).all())
 
 
-class WorldBatch:
-    """K worlds of one terrain (one task) advanced together: the same body or different bodies, each with its own
-    actions.  Each world keeps its own Chipmunk space, so that nothing of one can touch another and a world's
-    trajectory is, bit for bit, what it is alone (Chipmunk's solver visits a space's contacts in an order that
-    depends on everything in the space); the per-world Python around Chipmunk's step runs once for the whole
-    batch instead: every world's bodies are rows of one state array (each space read and written in one C call),
-    and the model's rules (:class:`EdgeLimits`, :class:`LimitFriction`, :class:`SelfContact`,
-    :class:`TerrainCorners`, the friction and the actuation) run once over all the worlds' rows.
+class _WorldGroup:
+    """Worlds of one terrain stepped together, a group of a :class:`WorldBatch`: every world's bodies are rows of one
+    state array (each space read and written in one C call), and the model's rules (:class:`EdgeLimits`,
+    :class:`LimitFriction`, :class:`SelfContact`, :class:`TerrainCorners`, the friction and the actuation) run
+    once over all the group's rows.  ``state``: the rows of the group's worlds after the last step (world k's from
+    ``first[k]``), a view of the batch's state."""
 
-    ``state`` (the rows of every body of every world; world k's from ``first[k]``) is a fresh copy after each
-    step, and each world's ``state`` a view of its dynamic rows of it.
-    """
-
-    def __init__(self, worlds):
-        worlds = list(worlds)
-        if not worlds:
-            raise ValueError('a WorldBatch needs at least one world')
-        for world in worlds:
-            if world.batch is not None:
-                raise ValueError('a world belongs to one batch at most')
-            if world.physics != worlds[0].physics:
-                raise ValueError('the worlds of a batch must share one Physics')
-            if not _same_terrain(world, worlds[0]):
-                raise ValueError('the worlds of a batch must share one terrain (one task)')
+    def __init__(self, worlds: list, state: np.ndarray):
         self.worlds, self.physics = worlds, worlds[0].physics
         self._substep_dt = ENV_DT / self.physics.substeps
         self.first = np.cumsum([0] + [w.n_rows for w in worlds])[:-1]
@@ -777,7 +764,8 @@ class WorldBatch:
             self._attach(k, world)
         self._limit_friction.sort()
         self._io.check(self._spaces)
-        self._rows[:] = self.state = np.concatenate([w.start_rows for w in worlds])
+        self._rows[:] = state[:] = np.concatenate([w.start_rows for w in worlds])
+        self.state = state
         self._view()
 
     def _actuation(self, worlds) -> None:
@@ -805,18 +793,9 @@ class WorldBatch:
         self._limit_friction.index(k, world, self.first[k])
         self._act_springs[self._first_spring[k]:self._first_spring[k + 1]] = world.act_springs
         self._friction_shapes[self._first_shape[k]:self._first_shape[k + 1]] = world.friction_shapes
-        world.batch = self
 
     def replace(self, k: int, world: 'World') -> None:
-        """World ``k`` is ``world`` from now on (its episode starts again: a new world of the same body and task)."""
-        old = self.worlds[k]
-        if world.batch is not None:
-            raise ValueError('a world belongs to one batch at most')
-        if (world.n_rows != old.n_rows or world.physics != self.physics or not _same_terrain(world, old)
-                or not np.array_equal(world.robot.mesh.points, old.robot.mesh.points)
-                or not np.array_equal(world.robot.mesh.voxel_types, old.robot.mesh.voxel_types)):
-            raise ValueError('a world of a batch is replaced only by a world of the same body, task and physics')
-        old.batch = None
+        """World ``k`` of the group is ``world`` from now on (checked by the batch)."""
         self.worlds[k] = world
         self._attach(k, world)
         self._limit_friction.sort()
@@ -832,11 +811,9 @@ class WorldBatch:
         self.state[first:first + world.n_rows] = self._rows[first:first + world.n_rows]
         world.view(self.state[first:first + world.n_dynamic])
 
-    def step(self, actions) -> None:
-        """Advance every world one env step; ``actions[k]`` is world k's (float64, already clipped to [0.6, 1.6],
-        one per actuator)."""
-        if len(actions) != len(self.worlds):
-            raise ValueError(f'{len(actions)} actions for {len(self.worlds)} worlds')
+    def step(self, actions, out: np.ndarray) -> None:
+        """Advance every world one env step (``actions`` as :meth:`WorldBatch.step`'s, the group's); the new state
+        into ``out``, the group's rows of the batch's new state."""
         physics, rows, changed, row_world = self.physics, self._rows, self._changed, self.row_world
         # Each mesh point's friction coefficient for this step: ``friction + friction_per_speed x speed``.  EvoGym's
         # contact pushes a point out of a voxel in short kicks and drags it by 1200 v_t while it is inside, so that
@@ -871,7 +848,8 @@ class WorldBatch:
             self._terrain_corners.apply(rows, row_world, changed)
             for k in _flagged(changed):
                 io.write(spaces[k], self._first_rows[k])
-        self.state = rows.copy()          # the next step's reads overwrite ``rows``
+        out[:] = rows                     # a copy: the next step's reads overwrite ``rows``
+        self.state = out
         for world in self.worlds:
             world.time += ENV_DT
         self._view()
@@ -879,6 +857,88 @@ class WorldBatch:
     def _view(self) -> None:
         for world, first in zip(self.worlds, self._first_rows):
             world.view(self.state[first:first + world.n_dynamic])
+
+
+class WorldBatch:
+    """K worlds of one terrain (one task) advanced together: the same body or different bodies, each with its own
+    actions.  Each world keeps its own Chipmunk space, so that nothing of one can touch another and a world's
+    trajectory is, bit for bit, what it is alone (Chipmunk's solver visits a space's contacts in an order that
+    depends on everything in the space); the per-world Python around Chipmunk's step runs once per group of worlds
+    instead (:class:`_WorldGroup`).  A group holds consecutive worlds of at most ``group_rows`` bodies in all (one
+    world at least): its substeps visit only its own spaces, whose memory stays in the CPU's caches, where
+    interleaving the substeps of many large worlds made Chipmunk's own step up to 3x slower
+    (``bench_sim --batch``, docs/simulator.md).
+
+    ``state`` (the rows of every body of every world; world k's from ``first[k]``) is a fresh array after each
+    step, and each world's ``state`` a view of its dynamic rows of it.
+    """
+
+    def __init__(self, worlds, group_rows: int = GROUP_ROWS):
+        worlds = list(worlds)
+        if not worlds:
+            raise ValueError('a WorldBatch needs at least one world')
+        for world in worlds:
+            if world.batch is not None:
+                raise ValueError('a world belongs to one batch at most')
+            if world.physics != worlds[0].physics:
+                raise ValueError('the worlds of a batch must share one Physics')
+            if not _same_terrain(world, worlds[0]):
+                raise ValueError('the worlds of a batch must share one terrain (one task)')
+        self.worlds, self.physics = worlds, worlds[0].physics
+        self.first = np.cumsum([0] + [w.n_rows for w in worlds])[:-1]
+        self._n_rows = sum(w.n_rows for w in worlds)
+        self._spans, start, rows = [], 0, 0          # each group's worlds [start, stop)
+        for k, world in enumerate(worlds):
+            if k > start and rows + world.n_rows > group_rows:
+                self._spans.append((start, k))
+                start, rows = k, 0
+            rows += world.n_rows
+        self._spans.append((start, len(worlds)))
+        self.state = np.zeros((self._n_rows, 4))
+        self._groups = [_WorldGroup(worlds[lo:hi], self._group_rows(self.state, lo, hi)) for lo, hi in self._spans]
+        for world in worlds:
+            world.batch = self
+
+    def _group_rows(self, state: np.ndarray, lo: int, hi: int) -> np.ndarray:
+        """The rows of worlds ``lo`` to ``hi`` of ``state``."""
+        stop = self.first[hi] if hi < len(self.worlds) else self._n_rows
+        return state[self.first[lo]:stop]
+
+    def _group_of(self, k: int) -> tuple:
+        """(group, index in it) of world ``k``."""
+        for group, (lo, hi) in zip(self._groups, self._spans):
+            if lo <= k < hi:
+                return group, k - lo
+        raise IndexError(k)
+
+    def step(self, actions) -> None:
+        """Advance every world one env step; ``actions[k]`` is world k's (float64, already clipped to [0.6, 1.6],
+        one per actuator)."""
+        if len(actions) != len(self.worlds):
+            raise ValueError(f'{len(actions)} actions for {len(self.worlds)} worlds')
+        state = np.empty((self._n_rows, 4))
+        for group, (lo, hi) in zip(self._groups, self._spans):
+            group.step(actions[lo:hi], self._group_rows(state, lo, hi))
+        self.state = state
+
+    def replace(self, k: int, world: World) -> None:
+        """World ``k`` is ``world`` from now on (its episode starts again: a new world of the same body and task)."""
+        old = self.worlds[k]
+        if world.batch is not None:
+            raise ValueError('a world belongs to one batch at most')
+        if (world.n_rows != old.n_rows or world.physics != self.physics or not _same_terrain(world, old)
+                or not np.array_equal(world.robot.mesh.points, old.robot.mesh.points)
+                or not np.array_equal(world.robot.mesh.voxel_types, old.robot.mesh.voxel_types)):
+            raise ValueError('a world of a batch is replaced only by a world of the same body, task and physics')
+        group, i = self._group_of(k)
+        group.replace(i, world)
+        old.batch, world.batch = None, self
+        self.worlds[k] = world
+
+    def reload(self, world: World) -> None:
+        """Read ``world``'s space again (after its bodies were changed from outside a step)."""
+        group, _ = self._group_of(self.worlds.index(world))
+        group.reload(world)
 
 
 def _flagged(flags: np.ndarray) -> list:

@@ -27,11 +27,12 @@ def _world(task, body):
 
 @pytest.mark.parametrize('task', TASKS)
 def test_worlds_of_different_bodies_in_one_batch_move_as_each_alone(task):
+    """Four bodies in one batch: in one group of worlds, and (odd tasks) in groups of one or two worlds."""
     rng = np.random.default_rng(TASKS.index(task))
     bodies = [np.array(SPEED_BOT)] + [sample_random_body(rng) for _ in range(3)]
     worlds = [_world(task, b) for b in bodies]
     actions = [rng.uniform(0.6, 1.6, (60, w.n_actuators)) for w in worlds]
-    batch = sim.WorldBatch(worlds)
+    batch = sim.WorldBatch(worlds, group_rows=10**6 if TASKS.index(task) % 2 == 0 else 2 * worlds[0].n_rows)
     for t in range(60):
         batch.step([a[t] for a in actions])
     for world, body, a in zip(worlds, bodies, actions):

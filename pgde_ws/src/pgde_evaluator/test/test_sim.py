@@ -194,7 +194,7 @@ def test_feet_moved_by_the_travel_limits_on_the_ground_meet_friction_and_in_the_
     # ground its bottom points are moved along it, in the air nothing touches
     def kicks(start_voxel, terrain):
         world = sim.World(np.full((1, 3), H_ACT), start_voxel, terrain_boxes=terrain)
-        rules = sim.WorldBatch([world])._limit_friction
+        rules = sim.WorldBatch([world])._groups[0]._limit_friction
         calls = []
         apply = rules.apply
         rules.apply = lambda *args: calls.append(apply(*args)) or calls[-1]
@@ -306,7 +306,7 @@ def test_bridgewalkers_pillar_tops_are_corners_and_tear_no_robot():
     --stability runs it, stays within EvoGym's travel limits."""
     env = gymnasium.make('pgde/BridgeWalker-v0', body=np.full((2, 2), H_ACT)).unwrapped
     env.reset(seed=0)
-    corners = np.rint(env.sim.batch._terrain_corners.corners / sim.VOXEL).astype(int).tolist()
+    corners = np.rint(env.sim.batch._groups[0]._terrain_corners.corners / sim.VOXEL).astype(int).tolist()
     assert corners == [[0, 5], [1, 5], [5, 5], [6, 5], [10, 5], [11, 5], [18, 5], [19, 5], [29, 5], [30, 5],
                        [46, 5], [47, 5], [58, 5], [60, 5]]      # the world's ends and every pillar's top
     rng = np.random.default_rng(0)
