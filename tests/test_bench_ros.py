@@ -4,7 +4,7 @@ the runs of the in-process bench for the same seeds (same bodies, same fitness),
 import json
 
 from pgde_core.processes import wait_for
-from pgde_evolver import bench
+from pgde_bench import bench
 from pgde_evolver.bag import read_run
 
 from ros_testing import ros2_run

@@ -70,7 +70,7 @@ def test_pgde_run_with_generator_and_two_evaluators(ros_node, processes, tmp_pat
 
     # The same seed and config in one process, under another run id, give the same run.
     import torch
-    from pgde_evolver.bench_overhead import in_process
+    from pgde_bench.ros_overhead import in_process
     from pgde_evolver.config import EvolutionConfig
     from pgde_generator.generator import OffspringGenerator
     threads = torch.get_num_threads()

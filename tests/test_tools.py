@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from pgde_evaluator import fidelity
+from pgde_bench import fidelity
 
 TOOLS = Path(__file__).resolve().parents[1] / 'tools'
 

@@ -12,7 +12,7 @@ exist for CPython 3.7-3.10 only):
 ``episodes``: new bodies from EvoGym's ``sample_robot`` (seeded; not the reference's, which were drawn
 with seed 7) x the reference's six gaits, with the reference's protocol (``reset(seed=0)``, up to 500
 env steps, the robot's mean point every 25 steps, in voxels).  The output file is read by
-``python -m pgde_evaluator.bench_fidelity --extra FILE``: a second, independent check of a model
+``python -m pgde_bench.bench_fidelity --extra FILE``: a second, independent check of a model
 that was chosen on the reference's calibration part.
 
 ``perturbed``: the reference's own bodies of one task under its gaits with a changed amplitude (default
@@ -51,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-REFERENCE = Path(__file__).resolve().parents[1] / 'pgde_ws/src/pgde_evaluator/pgde_evaluator/data/evogym_reference.json'
+REFERENCE = Path(__file__).resolve().parents[1] / 'pgde_ws/src/pgde_bench/pgde_bench/data/evogym_reference.json'
 STEPS, SAMPLE_EVERY = 500, 25
 FREE_BODIES = [([[0, 1], [3, 3]], 1.1, 0.5), ([[0, 1], [3, 3]], 1.0, 0.2), ([[0, 2], [3, 3]], 1.1, 0.5),
                ([[0, 2], [3, 3]], 1.0, 0.2), ([[2, 2], [3, 3]], 1.1, 0.5), ([[3, 3], [3, 3]], 1.1, 0.5)]

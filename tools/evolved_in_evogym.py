@@ -36,7 +36,7 @@ from open_loop_ceiling import PERIOD_BINS, check_gaits, replay  # noqa: E402
 from reevaluate_bests import REPEAT_SEED_OFFSET, evaluate_again, finished_runs  # noqa: E402
 from pgde_evaluator.evaluation import evaluate_body
 from pgde_evaluator.open_loop import T_MAX, T_MIN, PeriodicGait
-from pgde_evolver.bench_presets import task_id
+from pgde_bench.presets import task_id
 from pgde_core import ACTUATORS, V_ACT
 
 

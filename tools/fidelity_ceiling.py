@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pgde_evaluator import fidelity
+from pgde_bench import fidelity
 
 FIGURES = ('rho_dx', 'rho_best_gait', 'scale', 'scale_top_decile', 'end_agreement')
 

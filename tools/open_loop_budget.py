@@ -26,7 +26,7 @@ import numpy as np
 
 from pgde_core.morphology import sample_random_body
 from pgde_evaluator.evaluation import DEFAULT_STEPS, evaluate_body
-from pgde_evaluator.fidelity import spearman
+from pgde_bench.fidelity import spearman
 
 FULL = DEFAULT_STEPS['open_loop']
 SEEDS = (0, 1)
@@ -42,7 +42,7 @@ def fitnesses(job):
 
 def ga_population(job):
     """(task, the final population of a cheap GA run on it)."""
-    from pgde_evolver.bench import make_evaluate_batch
+    from pgde_bench.runs import make_evaluate_batch
     from pgde_evolver.config import EvolutionConfig
     from pgde_evolver.loop import run_evolution
     task, budget = job

@@ -24,7 +24,7 @@ from scipy.stats import spearmanr
 
 from pgde_evaluator.evaluation import evaluate_body
 from pgde_evolver.bag import read_run
-from pgde_evolver.bench_presets import task_id
+from pgde_bench.presets import task_id
 
 # The second evaluation's seed is the one the run evaluated the body with, plus this.  evolved_in_evogym.py's
 # export uses it too: our evaluator's agreement with itself is the yardstick for EvoGym's agreement with ours.

@@ -3,7 +3,7 @@
 # tuning seeds, with Table II's ablations added, which bench-standard runs on Pusher-v0 and UpStepper-v0 only.
 # The pgde and cdmeo runs in bags/ were made with `--preset standard`; every setting they depend on is the same
 # here (tested: test_bench.py, test_tuning_preset_is_bench_standard_on_its_task).
-#   ros2 run pgde_evolver bench --preset docs/results/tuning-platformjumper/bench-tuning-platformjumper.yaml \
+#   ros2 run pgde_bench bench --preset docs/results/tuning-platformjumper/bench-tuning-platformjumper.yaml \
 #       --out docs/results/tuning-platformjumper/bags --json
 base: standard
 seeds: [100, 101, 102, 103, 104]

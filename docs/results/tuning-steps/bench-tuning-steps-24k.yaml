@@ -4,9 +4,9 @@
 # depends less on the evaluator's seed.  Nothing else differs from bench-standard's runs (tested:
 # test_bench.py, test_tuning_steps_preset_is_bench_standard_but_for_the_fit_budget), so the baseline, the same
 # runs at 12,000 steps on the same simulator, is the standard preset itself (the second command).
-#   ros2 run pgde_evolver bench --preset docs/results/tuning-steps/bench-tuning-steps-24k.yaml \
+#   ros2 run pgde_bench bench --preset docs/results/tuning-steps/bench-tuning-steps-24k.yaml \
 #       --out docs/results/tuning-steps/bags-24k --json
-#   ros2 run pgde_evolver bench --preset standard --tasks Pusher-v0 --methods ga pgde \
+#   ros2 run pgde_bench bench --preset standard --tasks Pusher-v0 --methods ga pgde \
 #       --seeds 100 101 102 103 104 --out docs/results/tuning-steps/bags-12k --json
 base: standard
 seeds: [100, 101, 102, 103, 104]

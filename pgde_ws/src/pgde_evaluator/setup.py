@@ -12,7 +12,6 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/terrain', glob('pgde_evaluator/data/terrain/*.json')),
-        ('share/' + package_name, ['pgde_evaluator/data/evogym_reference.json']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -25,7 +24,5 @@ setup(
         'evaluator = pgde_evaluator.node:main',
         'evaluate = pgde_evaluator.evaluate:main',
         'bench_ppo = pgde_evaluator.bench_ppo:main',
-        'bench_fidelity = pgde_evaluator.bench_fidelity:main',
-        'calibrate = pgde_evaluator.calibrate:main',
     ]},
 )

@@ -10,7 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>pgde_interfaces</exec_depend>
   <exec_depend>pgde_core</exec_depend>
-  <!-- local evaluators/generator it starts, the report's GIF, the in-process bench -->
+  <!-- the local evaluators/generator it starts, the report's GIF -->
   <exec_depend>pgde_evaluator</exec_depend>
   <exec_depend>pgde_generator</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

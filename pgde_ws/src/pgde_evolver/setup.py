@@ -23,6 +23,5 @@ setup(
         'evolver = pgde_evolver.node:main',
         'replay = pgde_evolver.replay:main',
         'report = pgde_evolver.report:main',
-        'bench = pgde_evolver.bench:main',
     ]},
 )

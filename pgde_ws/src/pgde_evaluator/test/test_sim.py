@@ -9,7 +9,8 @@ import pytest
 
 import pgde_evaluator.tasks  # noqa: F401  (registers the envs)
 from pgde_core import H_ACT, RIGID, SOFT, V_ACT, sample_random_body
-from pgde_evaluator import fidelity, sim
+from pgde_bench import fidelity
+from pgde_evaluator import sim
 from pgde_evaluator.terrain import load_world
 
 GROUND = load_world('Walker-v0').terrain_boxes()     # flat ground, top at y = 0.1

@@ -335,7 +335,7 @@ class GeneratorClient:
     def __init__(self, node: Node, service: str = 'generate_offspring', timeout_s: float = 60.0):
         self.client = node.create_client(GenerateOffspring, service)
         self.timeout_s = timeout_s
-        self.call_s: List[float] = []  # wall time of every call, answered or not (bench_overhead)
+        self.call_s: List[float] = []  # wall time of every call, answered or not (pgde_bench.ros_overhead)
 
     def ready(self, timeout_s: float = 0.0) -> bool:
         return self.client.wait_for_service(timeout_sec=timeout_s)

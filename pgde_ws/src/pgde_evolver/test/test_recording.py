@@ -232,16 +232,3 @@ def test_kill_9_mid_run_leaves_the_bag_readable_and_resumable(fakes, tmp_path):
     _, full = record(fakes, tmp_path / 'full.mcap')
     assert key(resumed.summaries) == key(full.summaries) and len(second.calls) == CFG['budget'] - 33
 
-
-def test_bench_image_measures_the_cost_of_the_picture(capsys):
-    import json
-    from pgde_evolver import bench_image
-    assert bench_image.main(['--generations', '3', '--json']) == 0
-    figures = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert figures['generations'] == 4 and figures['image_raw_bytes'] == 160 * 160 * 3
-    assert 0 < figures['image_bytes'] < figures['image_raw_bytes'], 'the flat colours compress'
-    assert all(figures[k] > 0 for k in ('draw_ms', 'image_msg_ms', 'record_image_ms', 'publish_image_ms'))
-    assert figures['added_per_generation_ms'] == pytest.approx(
-        2 * figures['image_msg_ms'] + figures['record_image_ms'] + figures['publish_image_ms'], abs=1e-3)
-    with pytest.raises(SystemExit):
-        bench_image.main(['--generations', '0'])

@@ -1,4 +1,4 @@
-"""bench_stats on small hand-made data, against answers computed here another way: the exact
+"""stats on small hand-made data, against answers computed here another way: the exact
 Mann-Whitney p by enumerating every split of the pooled values (and, for the test stratified by task,
 every combination of one split per task), the bootstrap interval against the exact bootstrap
 distribution (every one of the 5^5 resamples), the area under hand-drawn curves."""
@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from pgde_evolver import bench_stats
+from pgde_bench import stats
 
 
 def u_statistic(a, b):
@@ -43,8 +43,8 @@ def enumerated_stratified_p(pairs):
 
 def test_fully_separated_five_vs_five_is_one_in_252():
     a, b = [6.0, 7.0, 8.0, 9.0, 10.0], [1.0, 2.0, 3.0, 4.0, 5.0]
-    assert bench_stats.greater_p_value(a, b) == pytest.approx(1 / 252)
-    assert bench_stats.greater_p_value(b, a) == pytest.approx(1.0)  # one-sided: the other way is no evidence
+    assert stats.greater_p_value(a, b) == pytest.approx(1 / 252)
+    assert stats.greater_p_value(b, a) == pytest.approx(1.0)  # one-sided: the other way is no evidence
 
 
 @pytest.mark.parametrize('a, b', [
@@ -55,19 +55,19 @@ def test_fully_separated_five_vs_five_is_one_in_252():
     ([1.0, 5.0, 9.0], [2.0, 3.0, 4.0]),                       # 3 vs 3
 ])
 def test_exact_p_matches_enumeration_of_every_split(a, b):
-    assert bench_stats.greater_p_value(a, b) == pytest.approx(enumerated_p(a, b))
+    assert stats.greater_p_value(a, b) == pytest.approx(enumerated_p(a, b))
 
 
 def test_one_swap_by_hand():
     # U = 24 of 25: only the fully separated split (U = 25) and this one reach it: 2 of 252.
-    assert bench_stats.greater_p_value([6, 7, 8, 9, 4.5], [5, 1, 2, 3, 4]) == pytest.approx(2 / 252)
+    assert stats.greater_p_value([6, 7, 8, 9, 4.5], [5, 1, 2, 3, 4]) == pytest.approx(2 / 252)
 
 
 def test_bad_samples_are_refused():
     with pytest.raises(ValueError, match='two or more values on each side'):
-        bench_stats.greater_p_value([1.0], [0.0, 2.0])
+        stats.greater_p_value([1.0], [0.0, 2.0])
     with pytest.raises(ValueError, match='finite'):
-        bench_stats.greater_p_value([1.0, math.nan], [0.0, 1.0])
+        stats.greater_p_value([1.0, math.nan], [0.0, 1.0])
 
 
 def exact_bootstrap_quantiles(values, confidence=0.95):
@@ -78,50 +78,50 @@ def exact_bootstrap_quantiles(values, confidence=0.95):
 
 def test_bootstrap_interval_is_close_to_the_exact_bootstrap_distribution():
     values = [1.0, 2.13, 2.5, 4.07, 7.31]
-    low, high = bench_stats.bootstrap_interval(values)
+    low, high = stats.bootstrap_interval(values)
     exact_low, exact_high = exact_bootstrap_quantiles(values)
     spread = max(values) - min(values)
     assert abs(low - exact_low) < 0.03 * spread and abs(high - exact_high) < 0.03 * spread
     assert low < np.mean(values) < high
-    assert bench_stats.bootstrap_interval(values) == (low, high)  # seeded: the same interval every time
+    assert stats.bootstrap_interval(values) == (low, high)  # seeded: the same interval every time
     # The seed is used: on a sample whose resampled means are not on a coarse grid it moves the interval.
     many = list(np.random.default_rng(3).normal(size=12))
-    assert bench_stats.bootstrap_interval(many, seed=1) != bench_stats.bootstrap_interval(many)
+    assert stats.bootstrap_interval(many, seed=1) != stats.bootstrap_interval(many)
 
 
 def test_bootstrap_interval_of_equal_values_and_of_one_value():
-    assert bench_stats.bootstrap_interval([3.0] * 5) == (3.0, 3.0)
-    assert all(math.isnan(x) for x in bench_stats.bootstrap_interval([3.0]))
+    assert stats.bootstrap_interval([3.0] * 5) == (3.0, 3.0)
+    assert all(math.isnan(x) for x in stats.bootstrap_interval([3.0]))
 
 
 def test_area_under_best_so_far_curve():
-    assert bench_stats.area_under_curve([1.0, 1.0, 3.0, 3.0], 4) == pytest.approx(2.0)
+    assert stats.area_under_curve([1.0, 1.0, 3.0, 3.0], 4) == pytest.approx(2.0)
     # the curve after the budget is not counted
-    assert bench_stats.area_under_curve([1.0, 1.0, 3.0, 3.0, 9.0], 4) == pytest.approx(2.0)
+    assert stats.area_under_curve([1.0, 1.0, 3.0, 3.0, 9.0], 4) == pytest.approx(2.0)
     # failures before the first success count as the first success: (2 + 2 + 2 + 4) / 4
-    assert bench_stats.area_under_curve([math.nan, 2.0, 2.0, 4.0], 4) == pytest.approx(2.5)
-    assert math.isnan(bench_stats.area_under_curve([1.0, 2.0], 4))  # an unfinished run
-    assert math.isnan(bench_stats.area_under_curve([math.nan] * 4, 4))
+    assert stats.area_under_curve([math.nan, 2.0, 2.0, 4.0], 4) == pytest.approx(2.5)
+    assert math.isnan(stats.area_under_curve([1.0, 2.0], 4))  # an unfinished run
+    assert math.isnan(stats.area_under_curve([math.nan] * 4, 4))
     with pytest.raises(ValueError, match='budget'):
-        bench_stats.area_under_curve([1.0], 0)
+        stats.area_under_curve([1.0], 0)
 
 
 def test_verdicts():
-    separated = bench_stats.compare([6, 7, 8, 9, 10], [1, 2, 3, 4, 5])
-    assert separated.verdict == bench_stats.HOLDS and separated.difference == pytest.approx(5.0)
+    separated = stats.compare([6, 7, 8, 9, 10], [1, 2, 3, 4, 5])
+    assert separated.verdict == stats.HOLDS and separated.difference == pytest.approx(5.0)
     # 3 vs 3 fully separated: p = 1/20 = 0.05, not below 0.05
-    three = bench_stats.compare([4, 5, 6], [1, 2, 3])
-    assert three.p_value == pytest.approx(0.05) and three.verdict == bench_stats.HOLDS_NOT_SIGNIFICANT
-    assert bench_stats.compare([1, 2, 3, 4, 5], [6, 7, 8, 9, 10]).verdict == bench_stats.DOES_NOT_HOLD
-    tied = bench_stats.compare([2, 2, 2], [2, 2, 2])  # equal means: the ordering (>=) holds, with no evidence
-    assert tied.verdict == bench_stats.HOLDS_NOT_SIGNIFICANT and tied.p_value == pytest.approx(1.0)
-    one_seed = bench_stats.compare([3.0], [3.0])  # a bench of one seed: the means, and no test
-    assert one_seed.verdict == bench_stats.HOLDS_NOT_SIGNIFICANT and math.isnan(one_seed.p_value)
-    assert bench_stats.compare([1.0], [3.0, 4.0]).verdict == bench_stats.DOES_NOT_HOLD
+    three = stats.compare([4, 5, 6], [1, 2, 3])
+    assert three.p_value == pytest.approx(0.05) and three.verdict == stats.HOLDS_NOT_SIGNIFICANT
+    assert stats.compare([1, 2, 3, 4, 5], [6, 7, 8, 9, 10]).verdict == stats.DOES_NOT_HOLD
+    tied = stats.compare([2, 2, 2], [2, 2, 2])  # equal means: the ordering (>=) holds, with no evidence
+    assert tied.verdict == stats.HOLDS_NOT_SIGNIFICANT and tied.p_value == pytest.approx(1.0)
+    one_seed = stats.compare([3.0], [3.0])  # a bench of one seed: the means, and no test
+    assert one_seed.verdict == stats.HOLDS_NOT_SIGNIFICANT and math.isnan(one_seed.p_value)
+    assert stats.compare([1.0], [3.0, 4.0]).verdict == stats.DOES_NOT_HOLD
 
 
 def test_summary_of_seeds():
-    s = bench_stats.Summary.of([1.0, 2.0, 3.0])
+    s = stats.Summary.of([1.0, 2.0, 3.0])
     assert s.values == (1.0, 2.0, 3.0) and s.mean == pytest.approx(2.0) and s.std == pytest.approx(1.0)
     assert 1.0 <= s.low < 2.0 < s.high <= 3.0
 
@@ -136,7 +136,7 @@ SAMPLES = [
 
 @pytest.mark.parametrize('a, b', SAMPLES)
 def test_stratified_p_of_one_task_is_the_task_p(a, b):
-    assert bench_stats.stratified_greater_p_value([(a, b)]) == pytest.approx(bench_stats.greater_p_value(a, b))
+    assert stats.stratified_greater_p_value([(a, b)]) == pytest.approx(stats.greater_p_value(a, b))
 
 
 @pytest.mark.parametrize('pairs', [
@@ -146,33 +146,33 @@ def test_stratified_p_of_one_task_is_the_task_p(a, b):
     [([6.0, 7.0, 8.0, 9.0, 4.5], [5.0, 1.0, 2.0, 3.0, 4.0]), ([1.0, 5.0, 9.0], [2.0, 3.0, 4.0])],  # 5 vs 5 and 3 vs 3
 ])
 def test_stratified_p_matches_enumeration_of_every_combination_of_splits(pairs):
-    assert bench_stats.stratified_greater_p_value(pairs) == pytest.approx(enumerated_stratified_p(pairs))
+    assert stats.stratified_greater_p_value(pairs) == pytest.approx(enumerated_stratified_p(pairs))
 
 
 def test_stratified_p_by_hand():
     # two tasks, each 3 vs 3 fully separated: only one combination of the 20 x 20 splits reaches U = 9 + 9
     separated = ([4.0, 5.0, 6.0], [1.0, 2.0, 3.0])
-    assert bench_stats.stratified_greater_p_value([separated, separated]) == pytest.approx(1 / 400)
+    assert stats.stratified_greater_p_value([separated, separated]) == pytest.approx(1 / 400)
     # three such tasks: 1/8000, below 0.05 where no single 3 vs 3 task can be
-    pooled = bench_stats.compare_over_tasks([separated] * 3)
-    assert pooled.p_value == pytest.approx(1 / 8000) and pooled.verdict == bench_stats.HOLDS
+    pooled = stats.compare_over_tasks([separated] * 3)
+    assert pooled.p_value == pytest.approx(1 / 8000) and pooled.verdict == stats.HOLDS
     assert pooled.tasks == 3 and pooled.tasks_ahead == 3 and pooled.u_excess == pytest.approx(3 * 4.5)
 
 
 def test_pooled_verdicts():
     ahead, behind = ([4.0, 5.0, 6.0], [1.0, 2.0, 3.0]), ([1.0, 2.0, 3.0], [4.0, 5.0, 6.0])
-    mixed = bench_stats.compare_over_tasks([ahead, ahead, behind])   # U: 9 + 9 + 0 against 13.5 expected
-    assert mixed.verdict == bench_stats.HOLDS_NOT_SIGNIFICANT and mixed.tasks_ahead == 2
-    assert mixed.u_excess == pytest.approx(4.5) and mixed.p_value > bench_stats.SIGNIFICANCE
-    worse = bench_stats.compare_over_tasks([ahead, behind, behind])
-    assert worse.verdict == bench_stats.DOES_NOT_HOLD and worse.u_excess == pytest.approx(-4.5)
+    mixed = stats.compare_over_tasks([ahead, ahead, behind])   # U: 9 + 9 + 0 against 13.5 expected
+    assert mixed.verdict == stats.HOLDS_NOT_SIGNIFICANT and mixed.tasks_ahead == 2
+    assert mixed.u_excess == pytest.approx(4.5) and mixed.p_value > stats.SIGNIFICANCE
+    worse = stats.compare_over_tasks([ahead, behind, behind])
+    assert worse.verdict == stats.DOES_NOT_HOLD and worse.u_excess == pytest.approx(-4.5)
 
 
 def test_stratified_test_refuses_what_it_cannot_enumerate_or_test():
     with pytest.raises(ValueError, match='at least one stratum'):
-        bench_stats.stratified_greater_p_value([])
+        stats.stratified_greater_p_value([])
     with pytest.raises(ValueError, match='two or more values on each side'):
-        bench_stats.stratified_greater_p_value([([1.0, 2.0], [0.0, 1.0]), ([1.0], [0.0, 2.0])])
+        stats.stratified_greater_p_value([([1.0, 2.0], [0.0, 1.0]), ([1.0], [0.0, 2.0])])
     many = (list(range(11)), list(range(11, 22)))   # 11 vs 11: 705,432 splits
     with pytest.raises(ValueError, match='splits'):
-        bench_stats.stratified_greater_p_value([many])
+        stats.stratified_greater_p_value([many])

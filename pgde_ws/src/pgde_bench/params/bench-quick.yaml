@@ -1,5 +1,5 @@
 # bench-quick: the paper's comparison and ablation, cut down to finish on 2 cores in < 1 hour.
-#   ros2 run pgde_evolver bench --preset quick --out /tmp/bench-quick-bags
+#   ros2 run pgde_bench bench --preset quick --out /tmp/bench-quick-bags
 # What is reduced, against bench-paper.yaml (the paper's protocol):
 #   - evaluator: the cheap 'open_loop' mode (a periodic gait fitted by CEM in 6000 env steps,
 #     about 12 Walker episodes), NOT PPO: PPO at a budget that fits here (10k steps) leaves the

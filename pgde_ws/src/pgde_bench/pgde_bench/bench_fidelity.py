@@ -1,9 +1,9 @@
 """Fidelity benchmark: every body x gait of EvoGym's reference replayed in our simulator.
 
-    python -m pgde_evaluator.bench_fidelity [--json] [--split] [--tasks Walker-v0 ...] [--workers N]
+    python -m pgde_bench.bench_fidelity [--json] [--split] [--tasks Walker-v0 ...] [--workers N]
                                             [--extra FILE ...]
 
-Prints, per task and over all tasks pooled, the agreement with EvoGym 2.0 (pgde_evaluator.fidelity:
+Prints, per task and over all tasks pooled, the agreement with EvoGym 2.0 (pgde_bench.fidelity:
 rank correlations of displacement, of each body's best gait and of the return; the displacement
 scale; the trajectory error; episode ends that agree; how far the body sinks standing still, under
 ``rest``: mean |ours - EvoGym's| in voxels), then the static agreement of the five hand
@@ -24,7 +24,9 @@ import multiprocessing
 import os
 import time
 
-from . import fidelity, sim
+from pgde_evaluator import sim
+
+from . import fidelity
 
 FIGURES = ('rho_dx', 'rho_best_gait', 'rho_return', 'scale', 'scale_median', 'traj_error', 'end_agreement',
            'rest_sink_error')

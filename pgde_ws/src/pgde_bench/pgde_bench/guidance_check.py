@@ -1,6 +1,6 @@
 """Does the generator's guidance help?  Measured from finished runs' bags, nothing re-evaluated.
 
-    python -m pgde_evolver.guidance_check BAG_OR_DIR... [--weights prior.pt] [--generator KEY=VALUE ...] [--json]
+    python -m pgde_bench.guidance_check BAG_OR_DIR... [--weights prior.pt] [--generator KEY=VALUE ...] [--json]
                                           [--pull LAMBDA ...]
 
 For every finished run it reports, over its generations g >= 1 (means over the generations):
@@ -56,10 +56,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .bag import read_run
-from .bench import generator_for
-from .bench_presets import GENERATOR_VERSION_KEY, generator_settings
-from .loop import cpu_kind
+from pgde_evolver.bag import read_run
+from .runs import generator_for
+from .presets import GENERATOR_VERSION_KEY, generator_settings
+from pgde_evolver.loop import cpu_kind
 
 # How close the rebuilt regressor's training loss must come to the recorded one, relative.  On the kind of CPU
 # the run was recorded on the generator repeats itself to the bit.  On another, torch's CPU kernels round
@@ -120,7 +120,7 @@ def _generations(run):
 
 def check_run(path, generators, overrides=()) -> dict | None:
     """The figures above for one bag (``generators``: generator settings -> OffspringGenerator, as
-    :func:`bench.generator_for` with the runs' prior; ``overrides``: 'KEY=VALUE' generator settings
+    :func:`runs.generator_for` with the runs' prior; ``overrides``: 'KEY=VALUE' generator settings
     over the recorded ones), or None when the run has not used its budget yet."""
     import torch
     from pgde_generator.diffusion import encode

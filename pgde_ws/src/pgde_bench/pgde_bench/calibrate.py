@@ -1,6 +1,6 @@
 """Fit the simulator's free constants to EvoGym's reference, on the calibration part only.
 
-    python -m pgde_evaluator.calibrate [--search random|local] [--trials 24] [--seed 0] [--every 1]
+    python -m pgde_bench.calibrate [--search random|local] [--trials 24] [--seed 0] [--every 1]
                                        [--constants NAME ...] [--start FILE] [--workers N] [--out FILE]
 
 ``random`` (the default): a seeded random search over :class:`pgde_evaluator.sim.Physics`'s constants
@@ -28,7 +28,9 @@ import time
 
 import numpy as np
 
-from . import fidelity, sim
+from pgde_evaluator import sim
+
+from . import fidelity
 
 # name: (low, high, log scale) -- continuous ranges; 'substeps' is drawn from SUBSTEP_CHOICES.
 SPACE = {

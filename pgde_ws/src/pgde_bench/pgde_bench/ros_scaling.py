@@ -1,6 +1,6 @@
 """What a pool of ROS evaluators buys the bench: ``bench --on-ros`` with one and with many stand-in evaluators.
 
-    python -m pgde_evolver.bench_ros_scaling [--evaluators 16] [--seconds 1.0] [--seeds-one 1] [--seeds-many 8] [--json]
+    python -m pgde_bench.ros_scaling [--evaluators 16] [--seconds 1.0] [--seeds-one 1] [--seeds-many 8] [--json]
 
 A stand-in evaluator takes a fixed time per body (``--seconds``, slept, so it costs no CPU) and
 answers with a made-up deterministic fitness (the body's mean voxel value), so the figure measures
@@ -34,7 +34,7 @@ from pgde_core.processes import NodeProcess, clean_shm, ros_env, wait_for
 PRESET = dict(budget={'default': 24}, evaluator={'mode': 'stand-in', 'steps': 0},
               evolution={'population_size': 8, 'offspring_per_generation': 4},
               comparison={'tasks': ['Walker-v0'], 'methods': ['ga', 'random']},
-              ablation={'tasks': [], 'methods': []}, source='bench_ros_scaling')
+              ablation={'tasks': [], 'methods': []}, source='ros_scaling')
 READY = 'stand-in evaluators ready'
 FEEDBACK_SLICES = 4   # feedback messages per goal, as a real evaluator sends them while it trains
 
@@ -99,8 +99,8 @@ def serve(count: int, seconds: float) -> int:
 def measure(count: int, seconds: float, seeds: int, out: Path) -> dict:
     """One bench --on-ros against ``count`` stand-ins; its evaluations per minute and size."""
     from .bench import run_bench_on_ros
-    from .bench_presets import run_specs
-    standins = NodeProcess([sys.executable, '-m', 'pgde_evolver.bench_ros_scaling', '--serve', str(count), str(seconds)],
+    from .presets import run_specs
+    standins = NodeProcess([sys.executable, '-m', 'pgde_bench.ros_scaling', '--serve', str(count), str(seconds)],
                            log_path=out / f'standins{count}.log', name=f'standins{count}').start()
     try:
         if not wait_for(lambda: READY in standins.output() or not standins.alive(), 120):

@@ -30,9 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import sim
-from .tasks import ENV_CLASSES
-from .terrain import terrain_dir
+from pgde_evaluator import sim
+from pgde_evaluator.tasks import ENV_CLASSES
+
+from .share import share_file
 
 REFERENCE_FILE = 'evogym_reference.json'
 SAMPLE_EVERY = 25            # the reference's centre-of-mass sampling, env steps
@@ -46,11 +47,11 @@ STATIC_STEPS = (10, 50, 500)
 
 @lru_cache(maxsize=None)
 def load_reference() -> dict:
-    """The reference file (installed share/pgde_evaluator, else the source tree's data/)."""
-    for path in (terrain_dir().parent / REFERENCE_FILE, Path(__file__).parent / 'data' / REFERENCE_FILE):
-        if path.is_file():
-            return json.loads(path.read_text())
-    raise FileNotFoundError(f'{REFERENCE_FILE} is neither installed nor in the source tree')
+    """The reference file (installed share/pgde_bench/data, else the source tree's data/)."""
+    path = share_file(f'data/{REFERENCE_FILE}', Path(__file__).parent / 'data' / REFERENCE_FILE)
+    if not path.is_file():
+        raise FileNotFoundError(f'{REFERENCE_FILE} is neither installed nor in the source tree')
+    return json.loads(path.read_text())
 
 
 def reference_tasks() -> list:

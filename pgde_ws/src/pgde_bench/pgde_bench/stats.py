@@ -1,5 +1,5 @@
 """Statistics of a bench over seeds (scipy.stats): bootstrap intervals, one-sided Mann-Whitney U, the
-area under the best-so-far curve, and the ordering verdicts of the report (bench_report).
+area under the best-so-far curve, and the ordering verdicts of the report (tables).
 
 - ``bootstrap_interval``: percentile bootstrap of the mean, ``BOOTSTRAP_RESAMPLES`` resamples from a
   generator seeded with ``BOOTSTRAP_SEED``, so a report is the same every time it is drawn.

@@ -14,7 +14,9 @@ from typing import Dict, List, Optional, Sequence
 
 import yaml
 
-from .config import METHODS, EvolutionConfig
+from pgde_evolver.config import METHODS, EvolutionConfig
+
+from .share import share_file
 
 PRESETS = ('quick', 'standard', 'ppo-small', 'paper')
 TASK_PREFIX = 'pgde/'
@@ -28,18 +30,8 @@ def preset_path(name: str) -> Path:
     """params/bench-<name>.yaml (installed share dir, else the source tree), or a path to a YAML file."""
     if name not in PRESETS:
         return Path(name)
-    file = f'bench-{name}.yaml'
-    try:
-        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-        try:
-            installed = Path(get_package_share_directory('pgde_evolver')) / 'params' / file
-            if installed.is_file():
-                return installed
-        except (PackageNotFoundError, OSError):
-            pass
-    except ImportError:
-        pass
-    return Path(__file__).resolve().parent.parent / 'params' / file
+    file = f'params/bench-{name}.yaml'
+    return share_file(file, Path(__file__).resolve().parent.parent / file)
 
 
 PRESET_KEYS = {'base', 'seeds', 'budget', 'evaluator', 'evolution', 'workers', 'comparison', 'ablation', 'sweep_pm',

@@ -1,6 +1,6 @@
 """What each generation's best-body picture (/pgde/best_body_image) costs the evolver.
 
-    python -m pgde_evolver.bench_image [--generations 200] [--json]
+    python -m pgde_bench.image_cost [--generations 200] [--json]
 
 Runs one in-process GA evolution (population 10, 10 offspring per generation, a synthetic
 instant fitness), recording its bag as the evolver does, and per generation times: drawing the
@@ -28,12 +28,11 @@ import numpy as np
 
 from pgde_core import H_ACT, V_ACT
 from pgde_core.processes import ros_env
-
-from .config import EvolutionConfig
-from .loop import EvalResult, run_evolution
-from .messages import TOPIC_BEST_BODY_IMAGE, TOPIC_GENERATION, best_body_image_msg, summary_to_msg
-from .pictures import body_image
-from .recording import BagRecorder
+from pgde_evolver.config import EvolutionConfig
+from pgde_evolver.loop import EvalResult, run_evolution
+from pgde_evolver.messages import TOPIC_BEST_BODY_IMAGE, TOPIC_GENERATION, best_body_image_msg, summary_to_msg
+from pgde_evolver.pictures import body_image
+from pgde_evolver.recording import BagRecorder
 
 
 def _instant_fitness(candidates, on_result=None):
@@ -88,7 +87,7 @@ def _publish_ms(images) -> float:
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
-        node = rclpy.create_node('bench_image', context=context)
+        node = rclpy.create_node('image_cost', context=context)
         pub = node.create_publisher(Image, 'best_body_image', QoSProfile(
             depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         ms = _median_ms(pub.publish, images)

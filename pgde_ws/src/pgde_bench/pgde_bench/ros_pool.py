@@ -1,7 +1,7 @@
 """`bench --on-ros`: the bench's runs with every evaluation sent to the evaluator nodes on the graph.
 
-The runs are the in-process bench's own (bench.run_one in a pool of worker processes: the same
-loop, generator, recorder, resume), except that their evaluate_batch (bench.RemoteEvaluations)
+The runs are the in-process bench's own (runs.run_one in a pool of worker processes: the same
+loop, generator, recorder, resume), except that their evaluate_batch (runs.RemoteEvaluations)
 hands each batch to this process.  Here one rclpy node holds one EvaluatorPool over every
 EvaluateMorphology server on the graph, shared by all runs: each batch is dispatched from a thread
 of its own, each result goes back to its run as soon as it is known (so the run records it at
@@ -22,7 +22,7 @@ import threading
 import time
 from typing import Dict
 
-from .ros_clients import EvaluatorPool
+from pgde_evolver.ros_clients import EvaluatorPool
 
 NODE_NAME = 'bench'
 NAMESPACE = '/pgde'

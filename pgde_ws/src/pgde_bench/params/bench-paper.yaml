@@ -1,7 +1,7 @@
 # bench-paper: the paper's protocol (section IV): 9 EvoGym tasks, 5 seeds, budgets of
 # 100 / 150 / 200 evaluations for easy / medium / hard tasks, PPO fitness with the same
 # training budget for every method, ablations on the four tasks of Table II.
-#   ros2 run pgde_evolver bench --preset paper --out runs/bench-paper --workers 32
+#   ros2 run pgde_bench bench --preset paper --out runs/bench-paper --workers 32
 # Cost: 225 comparison runs (~33,750 evaluations) + 60 ablation runs (~6,750) at ~20 s of one
 # core per PPO evaluation (50k steps) = ~225 core-hours; with 32 workers ~7 hours.
 # Table I's methods in the paper's order (GA, CPPN-NEAT, CDMEO, PGDE), random search first;

@@ -1,6 +1,6 @@
 # bench-standard: the paper's protocol (section IV) on three of its tasks, with the open-loop
 # evaluator instead of PPO, so that it fits on 2 cores.
-#   ros2 run pgde_evolver bench --preset standard --out runs/bench-standard --json
+#   ros2 run pgde_bench bench --preset standard --out runs/bench-standard --json
 # (resumable: run the same command again to continue a stopped bench)
 # As in the paper: population 10, 10 offspring per generation, budgets of 100 / 150 / 200
 # evaluations for easy / medium / hard tasks, 5 seeds, Table I's methods, Table II's ablations.

@@ -1,6 +1,6 @@
 """What the ROS path costs, and what a second evaluator buys.
 
-    python -m pgde_evolver.bench_overhead [--json] [--budget 24] [--repeats 2] [--ppo-bodies 12] [--ppo-steps 20000]
+    python -m pgde_bench.ros_overhead [--json] [--budget 24] [--repeats 2] [--ppo-bodies 12] [--ppo-steps 20000]
 
 1. Overhead: one seeded PGDE run with the cheap evaluator, in-process (the loop calling
    evaluate_body and the generator directly) and over ROS (the evolver node with one evaluator
@@ -35,9 +35,8 @@ import numpy as np
 
 from pgde_core import sample_random_body
 from pgde_core.processes import NodeProcess, clean_shm, node_argv, ros_env
-
-from .config import EvolutionConfig
-from .loop import Candidate, EvalResult, run_evolution
+from pgde_evolver.config import EvolutionConfig
+from pgde_evolver.loop import Candidate, EvalResult, run_evolution
 
 
 def _cheap_config(budget: int, seed: int, run_id: str) -> EvolutionConfig:
@@ -99,7 +98,7 @@ def _with_node(fn, **node_kwargs):
     """Run fn(node) with an rclpy node spinning in a thread; always shut down cleanly."""
     import rclpy
     from rclpy.executors import MultiThreadedExecutor
-    from .node import EvolverNode
+    from pgde_evolver.node import EvolverNode
     rclpy.init()
     node = EvolverNode(**node_kwargs)
     executor = MultiThreadedExecutor()
@@ -184,7 +183,7 @@ def overhead(budget: int, seed: int, mode: str, repeats: int, out_dir: Path) -> 
 def _pool_batch_s(n_evaluators: int, bodies, steps: int, out_dir: Path) -> float:
     """Wall time of one batch of PPO evaluations through the pool with n evaluator nodes."""
     from rclpy.parameter import Parameter
-    from .ros_clients import EvaluatorPool
+    from pgde_evolver.ros_clients import EvaluatorPool
     procs = _children([('pgde_evaluator', 'evaluator', f'scale{n_evaluators}_{i}', {'mode': 'ppo'})
                        for i in range(n_evaluators)], out_dir)
 

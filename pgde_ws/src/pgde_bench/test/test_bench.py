@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from pgde_evolver import bench, bench_presets, bench_report, bench_stats
+from pgde_bench import bench, plots, presets, progress, provenance, records, report, runs, stats, tables
 from pgde_evolver.bag import read_run
 from pgde_evolver.config import EvolutionConfig
 
@@ -116,7 +116,7 @@ def test_tiny_bench_writes_tables_plots_json_then_resumes_nothing(tiny, capsys):
                        for r in g.offspring]
             areas.append(np.mean(np.maximum.accumulate(fitness)[:8]))
         assert cell['auc']['values'] == pytest.approx(areas)
-        row = next(l for l in tables.splitlines() if l.startswith(f'| Walker-v0 | {bench_report._title(method)} | 2 | '
+        row = next(l for l in tables.splitlines() if l.startswith(f'| Walker-v0 | {records.title(method)} | 2 | '
                                                                   + ', '.join(f'{a:.3f}' for a in areas)))
         assert row.endswith(f'| [{cell["auc"]["low"]:.2f}, {cell["auc"]["high"]:.2f}] |')
     assert statistics['ordering'] == {'best': {}, 'auc': {}}  # no random and no CDMEO: no ordering to check
@@ -143,8 +143,8 @@ def test_truncated_bag_is_resumed_to_the_same_run(tiny, capsys, tmp_path):
         if len(read_run(bag).summaries) < len(full.summaries):
             break
     assert 0 < len(read_run(bag).summaries) < len(full.summaries)
-    loaded = bench_presets.load_preset(preset)
-    todo = bench.plan(loaded, bench_presets.run_specs(loaded, methods=['ga']), work, weights, bench.local_simulator())
+    loaded = presets.load_preset(preset)
+    todo = bench.plan(loaded, presets.run_specs(loaded, methods=['ga']), work, weights, runs.local_simulator())
     assert [j['evaluations_left'] for j in todo.jobs] == [8 - read_run(bag).summaries[-1].evaluations_used]
 
     code, lines = run_main(capsys, '--preset', preset, '--out', work, '--weights', weights, '--methods', 'ga')
@@ -163,11 +163,11 @@ def test_eta_is_seconds_per_evaluation_times_evaluations_left():
     finished = [dict(error='', evaluations=50, wall_s=100.0),     # a resumed run: half its budget
                 dict(error='', evaluations=100, wall_s=200.0),
                 dict(error='FileNotFoundError: x', evaluations=0, wall_s=5.0)]   # says nothing of the rate
-    assert bench.eta_seconds(finished, [150, 200], workers=2) == 2.0 * 350 / 2
-    assert bench.eta_seconds(finished, [150], workers=2) == 2.0 * 150     # one run left: one worker busy
-    assert bench.eta_seconds(finished, [], workers=2) == 0.0
-    assert math.isnan(bench.eta_seconds(finished[2:], [10], workers=2))
-    assert bench._fmt_duration(math.nan) == '?'
+    assert progress.eta_seconds(finished, [150, 200], workers=2) == 2.0 * 350 / 2
+    assert progress.eta_seconds(finished, [150], workers=2) == 2.0 * 150     # one run left: one worker busy
+    assert progress.eta_seconds(finished, [], workers=2) == 0.0
+    assert math.isnan(progress.eta_seconds(finished[2:], [10], workers=2))
+    assert progress.fmt_duration(math.nan) == '?'
 
 
 def test_bag_with_other_parameters_is_reported_not_overwritten(tiny, capsys, tmp_path):
@@ -180,8 +180,8 @@ def test_bag_with_other_parameters_is_reported_not_overwritten(tiny, capsys, tmp
     shutil.copytree(out / 'Walker-v0' / 'ga', work / 'Walker-v0' / 'ga')
     before = (work / 'Walker-v0' / 'ga' / 'seed0.mcap').read_bytes()
     lines = []
-    infos = bench.run_bench(bench_presets.load_preset(str(other)),
-                            bench_presets.run_specs(bench_presets.load_preset(str(other)), methods=['ga'], seeds=[0]),
+    infos = bench.run_bench(presets.load_preset(str(other)),
+                            presets.run_specs(presets.load_preset(str(other)), methods=['ga'], seeds=[0]),
                             work, workers=1, log=lines.append)
     assert infos == []
     assert any('budget: 8 in the bag, 10 now' in l for l in lines)
@@ -191,14 +191,14 @@ def test_bag_with_other_parameters_is_reported_not_overwritten(tiny, capsys, tmp
 
 def test_generator_settings_are_checked_recorded_and_guard_resume(tiny, capsys, tmp_path):
     preset, out, weights = tiny
-    loaded = bench_presets.load_preset(str(preset))
-    assert bench_presets.generator_settings(loaded) == {}
-    assert bench_presets.generator_settings(dict(loaded, generator={'lam': 60}), ['t_thresh=50']) == \
+    loaded = presets.load_preset(str(preset))
+    assert presets.generator_settings(loaded) == {}
+    assert presets.generator_settings(dict(loaded, generator={'lam': 60}), ['t_thresh=50']) == \
         {'lam': 60.0, 't_thresh': 50}
     for bad, message in ((['nope=1'], 'unknown generator setting(s) nope'), (['lam'], 'KEY=VALUE'),
                          (['lam=-1'], 'lam must be finite and >= 0'), (['t_thresh=x'], 'expected int')):
         with pytest.raises(ValueError, match=re.escape(message)):
-            bench_presets.generator_settings(loaded, bad)
+            presets.generator_settings(loaded, bad)
     assert bench.main(['--preset', str(preset), '--out', str(tmp_path / 'x'), '--generator', 'nope=1']) == 2
     assert 'unknown generator setting(s) nope' in capsys.readouterr().err
 
@@ -207,15 +207,15 @@ def test_generator_settings_are_checked_recorded_and_guard_resume(tiny, capsys, 
     code, lines = run_main(capsys, *argv, '--generator', 'regressor_steps=5')
     assert code == 0
     bag = work / 'Walker-v0' / 'pgde' / 'seed0.mcap'
-    assert json.loads(read_run(bag).versions[bench.GENERATOR_VERSION_KEY]) == {'regressor_steps': 5}
+    assert json.loads(read_run(bag).versions[presets.GENERATOR_VERSION_KEY]) == {'regressor_steps': 5}
     assert 'generator settings: regressor_steps=5' in (work / 'report' / 'tables.md').read_text()
     before = bag.read_bytes()
     code, lines = run_main(capsys, *argv)  # the default settings: not the run in the bag
     assert 'recorded with other generator settings ({"regressor_steps": 5} in the bag, {} now)' in '\n'.join(lines)
     assert bag.read_bytes() == before
     # guidance_check rebuilds that run's regressor with the recorded settings (its loss check passes)
-    from pgde_evolver import guidance_check
-    row = guidance_check.check_run(bag, functools.partial(bench.generator_for, str(weights)))
+    from pgde_bench import guidance_check
+    row = guidance_check.check_run(bag, functools.partial(runs.generator_for, str(weights)))
     assert (row['seed'], row['generator']) == (0, '{"regressor_steps": 5}')
 
 
@@ -226,7 +226,7 @@ def test_simulator_fingerprint_is_recorded_and_guards_resume(tiny, capsys, tmp_p
     argv = ['--preset', preset, '--out', work, '--methods', 'ga', '--seeds', '0']
     assert run_main(capsys, *argv)[0] == 0
     bag = work / 'Walker-v0' / 'ga' / 'seed0.mcap'
-    fingerprint = read_run(bag).versions[bench.SIMULATOR_VERSION_KEY]
+    fingerprint = read_run(bag).versions[presets.SIMULATOR_VERSION_KEY]
     assert re.fullmatch(r'sha256:[0-9a-f]{16}', fingerprint) and fingerprint == simulator_fingerprint()
     assert f'simulator (pgde_evaluator fingerprint): {fingerprint}' in (work / 'report' / 'tables.md').read_text()
 
@@ -239,35 +239,35 @@ def test_simulator_fingerprint_is_recorded_and_guards_resume(tiny, capsys, tmp_p
     monkeypatch.undo()
 
     # A simulator changed under a running bench (sources rebuilt between its runs): the run refuses.
-    spec = bench_presets.run_specs(bench_presets.load_preset(str(preset)), methods=['ga'], seeds=[1])[0]
-    job = bench.plan(bench_presets.load_preset(str(preset)), [spec], tmp_path / 'other', None,
+    spec = presets.run_specs(presets.load_preset(str(preset)), methods=['ga'], seeds=[1])[0]
+    job = bench.plan(presets.load_preset(str(preset)), [spec], tmp_path / 'other', None,
                      'sha256:0000000000000000').jobs[0]
-    info = bench.run_one(job)
+    info = runs.run_one(job)
     assert 'the simulator changed since the bench started' in info['error']
     assert not spec.bag_path(tmp_path / 'other').exists()
 
 
 def test_report_says_when_runs_of_two_simulators_are_mixed():
     def record(simulator):
-        return bench_report.RunRecord(best=1.0, curve=np.ones(2), generations=[0], p_m=[0.5], wall_s=1.0,
+        return records.RunRecord(best=1.0, curve=np.ones(2), generations=[0], p_m=[0.5], wall_s=1.0,
                                       evaluations=2, budget=2, failed=0, simulator=simulator)
     one = {('Walker-v0', 'ga', s): record('sha256:aaaa') for s in (0, 1)}
-    assert bench_report._simulator_text(one) == 'sha256:aaaa'
+    assert provenance.simulator_text(one) == 'sha256:aaaa'
     mixed = {**one, ('Walker-v0', 'ga', 2): record('')}
-    assert bench_report._simulator_text(mixed) == \
+    assert provenance.simulator_text(mixed) == \
         'MIXED within Walker-v0, these runs do not compare: Walker-v0: 1 runs by not recorded, 2 runs by sha256:aaaa'
     # methods are compared within a task: two tasks of two simulators are no mix, but named
     per_task = {**one, ('Pusher-v0', 'ga', 0): record('sha256:bbbb')}
-    assert bench_report._simulator_text(per_task) == ('one per task (each table compares runs of one simulator): '
+    assert provenance.simulator_text(per_task) == ('one per task (each table compares runs of one simulator): '
                                                       'Pusher-v0: 1 runs by sha256:bbbb; Walker-v0: 2 runs by sha256:aaaa')
 
 
 def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
-    from pgde_evolver import guidance_check
+    from pgde_bench import guidance_check
     from pgde_generator.generator import OffspringGenerator
     preset, out, weights = tiny
     run_main(capsys, '--preset', preset, '--out', out, '--weights', weights)  # finished already if run in order
-    generators = functools.partial(bench.generator_for, str(weights))
+    generators = functools.partial(runs.generator_for, str(weights))
     ga = guidance_check.check_run(out / 'Walker-v0' / 'ga' / 'seed0.mcap', generators)  # a regressor trained on it
     assert ga['generator'] == '{}' and math.isnan(ga['diffusion_rank']) and ga['mutation_rank'] == 0.5
     assert ga['n_diffusion'] == 0 and ga['n_mutation'] > 0
@@ -299,11 +299,11 @@ def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
 
 
 def test_guidance_check_allows_float_drift_only_for_runs_of_another_cpu(tiny, capsys, monkeypatch):
-    from pgde_evolver import guidance_check
+    from pgde_bench import guidance_check
     preset, out, weights = tiny
     run_main(capsys, '--preset', preset, '--out', out, '--weights', weights)  # finished already if run in order
     bag = out / 'Walker-v0' / 'pgde' / 'seed0.mcap'
-    generators = functools.partial(bench.generator_for, str(weights))
+    generators = functools.partial(runs.generator_for, str(weights))
 
     def drifted_by(drift):  # the run's regressor, its loss off by a relative `drift`, as another CPU's rounding
         class Drifted:
@@ -328,9 +328,9 @@ def test_guidance_check_allows_float_drift_only_for_runs_of_another_cpu(tiny, ca
 
 
 def test_guidance_pull_draws_guided_and_unguided_samples(tiny, monkeypatch):
-    from pgde_evolver import guidance_check
+    from pgde_bench import guidance_check
     preset, out, weights = tiny
-    generators = functools.partial(bench.generator_for, str(weights))
+    generators = functools.partial(runs.generator_for, str(weights))
     assert guidance_check.guidance_pull(out / 'Walker-v0' / 'ga' / 'seed0.mcap', generators, [30.0]) == []
     bag = out / 'Walker-v0' / 'pgde' / 'seed0.mcap'
     assert guidance_check.guidance_pull(bag, generators, [30.0]) == []  # 3 generations: none drawn at
@@ -345,7 +345,7 @@ def test_guidance_pull_draws_guided_and_unguided_samples(tiny, monkeypatch):
 
 
 def test_guidance_checks_nearest_body_baseline():
-    from pgde_evolver.guidance_check import nearest_evaluated
+    from pgde_bench.guidance_check import nearest_evaluated
     bodies = np.zeros((3, 2, 2), dtype=np.uint8)
     bodies[1, 0, 0] = 1                               # one voxel from body 0
     bodies[2] = 3                                     # four voxels from body 0
@@ -357,47 +357,47 @@ def test_guidance_checks_nearest_body_baseline():
 
 
 def test_run_specs_dedupe_sweeps_and_filters():
-    preset = bench_presets.load_preset('quick')
-    specs = bench_presets.run_specs(preset)
+    preset = presets.load_preset('quick')
+    specs = presets.run_specs(preset)
     # 2 tasks x 5 methods + 3 ablations on one task (its pgde shared with the comparison), 3 seeds
     assert len(specs) == (2 * 5 + 3) * 3
     assert len({(s.task, s.label, s.seed) for s in specs}) == len(specs)
     assert [s.seed for s in specs] == sorted(s.seed for s in specs)  # seed-major
-    sweep = [s for s in bench_presets.run_specs(preset, sweep_pm=[0.3, 0.5, 0.7]) if 'sweep_pm' in s.groups]
+    sweep = [s for s in presets.run_specs(preset, sweep_pm=[0.3, 0.5, 0.7]) if 'sweep_pm' in s.groups]
     # p_m0 0.5 is pgde-fixed-ratio's own setting: that run (from Table II) is the sweep's 0.5 point
-    assert sorted({(s.label, bench_presets.run_config(preset, s, Path('x')).p_m0) for s in sweep}) == [
+    assert sorted({(s.label, presets.run_config(preset, s, Path('x')).p_m0) for s in sweep}) == [
         ('pgde-fixed-ratio', 0.5), ('pgde-pm0.3', 0.3), ('pgde-pm0.7', 0.7)]
-    grid = [s for s in bench_presets.run_specs(preset, sweep_eps_eta=True) if 'sweep_eps_eta' in s.groups]
+    grid = [s for s in presets.run_specs(preset, sweep_eps_eta=True) if 'sweep_eps_eta' in s.groups]
     assert len(grid) == 3 * 3 * 3
     assert {s.groups for s in grid if s.label == 'pgde'} == {('comparison', 'ablation', 'sweep_eps_eta')}
     # the (1e-3, 0.1) point is PGDE itself, run once for Table I, Table II and the grid
     assert {s.label for s in grid} >= {'pgde-eps0.0001-eta0.05', 'pgde-eps0.01-eta0.2'}
-    only = bench_presets.run_specs(preset, methods=['ga'], tasks=['pgde/Walker-v0'], seeds=[7])
+    only = presets.run_specs(preset, methods=['ga'], tasks=['pgde/Walker-v0'], seeds=[7])
     assert [(s.task, s.label, s.seed) for s in only] == [('Walker-v0', 'ga', 7)]
 
 
 @pytest.mark.parametrize('name, runs', [('quick', 39), ('standard', (3 * 5 + 2 * 3) * 5), ('ppo-small', 3 * 3),
                                         ('paper', (9 * 5 + 4 * 3) * 5)])
 def test_presets_give_valid_configs(name, runs, tmp_path):
-    preset = bench_presets.load_preset(name)
-    specs = bench_presets.run_specs(preset)
+    preset = presets.load_preset(name)
+    specs = presets.run_specs(preset)
     assert len(specs) == runs
     for spec in specs:
-        config = bench_presets.run_config(preset, spec, tmp_path)
+        config = presets.run_config(preset, spec, tmp_path)
         assert config.method == spec.method and config.task == 'pgde/' + spec.task
-    budgets = {s.task: bench_presets.run_config(preset, s, tmp_path).budget for s in specs}
+    budgets = {s.task: presets.run_config(preset, s, tmp_path).budget for s in specs}
     if name == 'paper':
         assert sorted(set(budgets.values())) == [100, 150, 200]
         assert len(budgets) == 9 and sorted(preset['seeds']) == [0, 1, 2, 3, 4]
     if name == 'standard':  # the paper's protocol on one task per difficulty, open-loop fitness
         assert budgets == {'Pusher-v0': 100, 'UpStepper-v0': 150, 'PlatformJumper-v0': 200}
         assert preset['seeds'] == [0, 1, 2, 3, 4] and preset['evaluator']['mode'] == 'open_loop'
-        config = bench_presets.run_config(preset, specs[0], tmp_path)
+        config = presets.run_config(preset, specs[0], tmp_path)
         assert (config.population_size, config.offspring_per_generation) == (10, 10)
         assert {s.label for s in specs} == {'random', 'ga', 'cppn-neat', 'cdmeo', 'pgde', 'pgde-no-conf',
                                             'pgde-fixed-ratio', 'pgde-binary'}
     if name in ('standard', 'ppo-small'):  # the generator settings chosen on the tuning seeds (docs/bench.md)
-        assert bench_presets.generator_settings(preset) == {'lam': 150.0, 'regressor_batches': 3, 'start_from': 'elite',
+        assert presets.generator_settings(preset) == {'lam': 150.0, 'regressor_batches': 3, 'start_from': 'elite',
                                                              'start_t': 5}
     if name == 'ppo-small':
         assert preset['evaluator']['mode'] == 'ppo' and {s.label for s in specs} == {'ga', 'cdmeo', 'pgde'}
@@ -406,36 +406,36 @@ def test_presets_give_valid_configs(name, runs, tmp_path):
 def test_preset_base_gives_the_base_with_the_keys_given_replaced(tmp_path):
     child = tmp_path / 'child.yaml'
     child.write_text('base: standard\nseeds: [7]\ncomparison: {tasks: [Pusher-v0], methods: [ga]}\n')
-    standard, preset = bench_presets.load_preset('standard'), bench_presets.load_preset(str(child))
+    standard, preset = presets.load_preset('standard'), presets.load_preset(str(child))
     assert preset['seeds'] == [7] and preset['comparison'] == {'tasks': ['Pusher-v0'], 'methods': ['ga']}
     for key in ('budget', 'evaluator', 'evolution', 'workers', 'ablation', 'generator'):
         assert preset[key] == standard[key]
     assert preset['source'] == str(child) and 'base' not in preset
     grandchild = tmp_path / 'grandchild.yaml'       # a base named by a path relative to the file
     grandchild.write_text('base: child.yaml\nseeds: [8, 9]\n')
-    assert [(s.task, s.label, s.seed) for s in bench_presets.run_specs(bench_presets.load_preset(str(grandchild)))
+    assert [(s.task, s.label, s.seed) for s in presets.run_specs(presets.load_preset(str(grandchild)))
             if s.groups == ('comparison',)] == [('Pusher-v0', 'ga', 8), ('Pusher-v0', 'ga', 9)]
     loop = tmp_path / 'loop.yaml'
     loop.write_text('base: loop.yaml\n')
     with pytest.raises(ValueError, match='lead back to it'):
-        bench_presets.load_preset(str(loop))
+        presets.load_preset(str(loop))
     orphan = tmp_path / 'orphan.yaml'
     orphan.write_text('base: missing.yaml\n')
     with pytest.raises(ValueError, match='missing.yaml is not a file'):
-        bench_presets.load_preset(str(orphan))
+        presets.load_preset(str(orphan))
 
 
 def _tuning_and_standard_presets(relative_path):
     """A tuning preset committed under docs/results/ (``relative_path`` from the repository's root), and
     bench-standard, which its runs are compared with."""
     path = Path(__file__).resolve().parents[4] / relative_path
-    return bench_presets.load_preset(str(path)), bench_presets.load_preset('standard')
+    return presets.load_preset(str(path)), presets.load_preset('standard')
 
 
 def _standard_config_of(standard, spec, tmp_path):
     """The run config that bench-standard gives ``spec``'s method, task and seed."""
-    twin = bench_presets.run_specs(standard, methods=[spec.method], tasks=[spec.task], seeds=[spec.seed])[0]
-    return bench_presets.run_config(standard, twin, tmp_path)
+    twin = presets.run_specs(standard, methods=[spec.method], tasks=[spec.task], seeds=[spec.seed])[0]
+    return presets.run_config(standard, twin, tmp_path)
 
 
 def test_tuning_preset_is_bench_standard_on_its_task(tmp_path):
@@ -443,12 +443,12 @@ def test_tuning_preset_is_bench_standard_on_its_task(tmp_path):
     # with this preset, so both must ask for the same runs, settings for settings
     tuning, standard = _tuning_and_standard_presets(
         'docs/results/tuning-platformjumper/bench-tuning-platformjumper.yaml')
-    specs = bench_presets.run_specs(tuning)
+    specs = presets.run_specs(tuning)
     assert len(specs) == 8 * 5 and {s.task for s in specs} == {'PlatformJumper-v0'}
     for spec in specs:
         if spec.method in ('pgde', 'cdmeo'):
-            assert bench_presets.run_config(tuning, spec, tmp_path) == _standard_config_of(standard, spec, tmp_path)
-    assert bench_presets.generator_settings(tuning) == bench_presets.generator_settings(standard)
+            assert presets.run_config(tuning, spec, tmp_path) == _standard_config_of(standard, spec, tmp_path)
+    assert presets.generator_settings(tuning) == presets.generator_settings(standard)
     assert tuning['evaluator'] == standard['evaluator']
 
 
@@ -457,12 +457,12 @@ def test_tuning_steps_preset_is_bench_standard_but_for_the_fit_budget(tmp_path):
     # with the open-loop fit given 24,000 env steps; the baseline is --preset standard itself, so nothing else
     # may differ
     tuning, standard = _tuning_and_standard_presets('docs/results/tuning-steps/bench-tuning-steps-24k.yaml')
-    specs = bench_presets.run_specs(tuning)
+    specs = presets.run_specs(tuning)
     assert sorted((s.method, s.seed) for s in specs) == sorted(
         (m, k) for m in ('ga', 'pgde') for k in (100, 101, 102, 103, 104))
     assert tuning['evaluator'] == {**standard['evaluator'], 'steps': 2 * standard['evaluator']['steps']}
     for spec in specs:
-        ours, theirs = bench_presets.run_config(tuning, spec, tmp_path), _standard_config_of(standard, spec, tmp_path)
+        ours, theirs = presets.run_config(tuning, spec, tmp_path), _standard_config_of(standard, spec, tmp_path)
         assert {k: v for k, v in vars(ours).items() if v != vars(theirs)[k]} == {'train_steps': 24000}
 
 
@@ -481,7 +481,7 @@ def test_bad_preset_is_named(tmp_path, capsys):
 
 def _record(best, p_m=(0.5, 0.5, 0.6)):
     curve = np.maximum.accumulate(np.linspace(0, best, 8))
-    return bench_report.RunRecord(best=best, curve=curve, generations=list(range(len(p_m))), p_m=list(p_m),
+    return records.RunRecord(best=best, curve=curve, generations=list(range(len(p_m))), p_m=list(p_m),
                                   wall_s=1.0, evaluations=8, budget=8, failed=0)
 
 
@@ -497,12 +497,12 @@ def test_ordering_check_and_sweep_plots(tmp_path):
             records[('V', m, seed)] = _record(base + 0.1 * seed)
     for m, value in (('pgde', 2.0), ('cdmeo', 2.0), ('ga', 3.0), ('random', 1.0)):  # W: one seed, a tie
         records[('W', m, 0)] = _record(value)
-    lines = bench_report.ordering_check(records, ['T', 'U', 'V', 'W']).splitlines()
+    lines = tables.ordering_check(records, ['T', 'U', 'V', 'W']).splitlines()
     # the last row: each link over the tasks where both methods ran with two or more seeds (not W's one seed)
     def seeds(task, m):
         return [records[(task, m, s)].best for s in range(5)]
-    p_pgde_cdmeo = bench_stats.stratified_greater_p_value([(seeds(t, 'pgde'), seeds(t, 'cdmeo')) for t in 'TUV'])
-    p_cdmeo_ga = bench_stats.stratified_greater_p_value([(seeds(t, 'cdmeo'), seeds(t, 'ga')) for t in 'TUV'])
+    p_pgde_cdmeo = stats.stratified_greater_p_value([(seeds(t, 'pgde'), seeds(t, 'cdmeo')) for t in 'TUV'])
+    p_cdmeo_ga = stats.stratified_greater_p_value([(seeds(t, 'cdmeo'), seeds(t, 'ga')) for t in 'TUV'])
     assert p_pgde_cdmeo < 0.001 and 0.05 < p_cdmeo_ga < 0.1    # U: 25 + 15 + 25 and 0 + 25 + 25 of 75
     assert lines.pop() == (f'| all tasks, stratified | holds (3 of 3 tasks ahead, p={p_pgde_cdmeo:.3f}) '
                            f'| holds, not significant (2 of 3 tasks ahead, p={p_cdmeo_ga:.3f}) '
@@ -519,40 +519,40 @@ def test_ordering_check_and_sweep_plots(tmp_path):
     # more seeds than the exact stratified test enumerates (11 a side): the per-task rows, no pooled row
     many = {(task, m, seed): _record(base + 0.01 * seed) for task in 'XY'
             for m, base in (('pgde', 2.0), ('cdmeo', 1.0)) for seed in range(11)}
-    big = bench_report.ordering_check(many, ['X', 'Y']).splitlines()
+    big = tables.ordering_check(many, ['X', 'Y']).splitlines()
     assert [row.split(' | ')[0] for row in big[2:]] == ['| X', '| Y']
-    table = bench_report.comparison_table(records, ['T'], ['random', 'ga', 'cdmeo', 'pgde'], 'cap')
+    table = tables.comparison_table(records, ['T'], ['random', 'ga', 'cdmeo', 'pgde'], 'cap')
     assert '**3.20(0.16)**' in table and '1.20(0.16)' in table
     # the area under each hand-made curve linspace(0, best, budget) is best / 2
-    auc = bench_report.comparison_table(records, ['T'], ['random', 'pgde'], 'cap', metric='auc')
+    auc = tables.comparison_table(records, ['T'], ['random', 'pgde'], 'cap', metric='auc')
     assert '**1.60(0.08)**' in auc and '0.60(0.08)' in auc
-    stats_rows = bench_report.statistics_table(records, ['T'], ['pgde'], 'best').splitlines()
+    stats_rows = tables.statistics_table(records, ['T'], ['pgde'], 'best').splitlines()
     assert stats_rows[-1].startswith('| T | PGDE | 5 | 3.000, 3.100, 3.200, 3.300, 3.400 | 3.20(0.16) | [3.')
-    bench_report.plot_curves(records, 'T', ['pgde', 'ga'], tmp_path / 'curves.png')
+    plots.plot_curves(records, 'T', ['pgde', 'ga'], tmp_path / 'curves.png')
     assert is_png(tmp_path / 'curves.png')
-    assert bench_report.plot_pm(records, 'T', ['pgde', 'ga'], tmp_path / 'pm.png') and is_png(tmp_path / 'pm.png')
-    bench_report.plot_sweep_pm({'T': ([(0.3, 1.0, 0.1), (0.7, 2.0, 0.2)], (2.5, 0.1))}, tmp_path / 'fig3.png')
+    assert plots.plot_pm(records, 'T', ['pgde', 'ga'], tmp_path / 'pm.png') and is_png(tmp_path / 'pm.png')
+    plots.plot_sweep_pm({'T': ([(0.3, 1.0, 0.1), (0.7, 2.0, 0.2)], (2.5, 0.1))}, tmp_path / 'fig3.png')
     grid = np.array([[1.0, 2.0], [math.nan, 3.0]])
-    bench_report.plot_grid('T', [1e-4, 1e-3], [0.05, 0.1], grid, tmp_path / 'fig4.png')
+    plots.plot_grid('T', [1e-4, 1e-3], [0.05, 0.1], grid, tmp_path / 'fig4.png')
     assert is_png(tmp_path / 'fig3.png') and is_png(tmp_path / 'fig4.png')
 
 
 def test_sweep_label_names_only_changed_parameters():
     defaults = EvolutionConfig()
-    assert bench_presets.sweep_label('pgde', {'epsilon': 1e-3, 'eta': 0.1}, defaults) == 'pgde'
-    assert bench_presets.sweep_label('pgde', {'epsilon': 1e-3, 'eta': 0.2}, defaults) == 'pgde-eps0.001-eta0.2'
+    assert presets.sweep_label('pgde', {'epsilon': 1e-3, 'eta': 0.1}, defaults) == 'pgde'
+    assert presets.sweep_label('pgde', {'epsilon': 1e-3, 'eta': 0.2}, defaults) == 'pgde-eps0.001-eta0.2'
 
 
 def test_table_columns_come_from_the_preset_even_for_runs_shared_by_two_tables():
-    preset = bench_presets.load_preset('quick')
-    specs = bench_presets.run_specs(preset)
+    preset = presets.load_preset('quick')
+    specs = presets.run_specs(preset)
     # PGDE on Pusher is run once, under the comparison, yet it is Table II's last column too
     assert [s.groups for s in specs if s.task == 'Pusher-v0' and s.label == 'pgde'] == [('comparison', 'ablation')] * 3
-    assert bench_report._group_cells(preset, 'ablation', specs) == (
+    assert report._group_cells(preset, 'ablation', specs) == (
         ['Pusher-v0'], ['pgde-no-conf', 'pgde-fixed-ratio', 'pgde-binary', 'pgde'])
-    only_ga = bench_presets.run_specs(preset, methods=['ga'])
-    assert bench_report._group_cells(preset, 'comparison', only_ga) == (['Walker-v0', 'Pusher-v0'], ['ga'])
-    assert bench_report._group_cells(preset, 'ablation', only_ga) == ([], [])
+    only_ga = presets.run_specs(preset, methods=['ga'])
+    assert report._group_cells(preset, 'comparison', only_ga) == (['Walker-v0', 'Pusher-v0'], ['ga'])
+    assert report._group_cells(preset, 'ablation', only_ga) == ([], [])
 
 
 @pytest.mark.parametrize('signum, to_group', [(signal.SIGINT, True), (signal.SIGTERM, False)], ids=['ctrl-c', 'kill'])
@@ -567,7 +567,7 @@ def test_a_stop_signal_stops_the_bench_and_the_same_command_continues(tmp_path, 
     out = tmp_path / 'interrupted'
     # A shell's background job (CI's, for one) starts with SIGINT ignored, which a child inherits: the
     # bench is given the default, as a terminal's foreground job has it.
-    proc = subprocess.Popen([sys.executable, '-u', '-m', 'pgde_evolver.bench', *argv, '--out', str(out)],
+    proc = subprocess.Popen([sys.executable, '-u', '-m', 'pgde_bench.bench', *argv, '--out', str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:

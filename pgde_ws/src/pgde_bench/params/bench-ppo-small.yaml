@@ -1,7 +1,7 @@
 # bench-ppo-small: does the open-loop ordering of GA, CDMEO and PGDE survive real controllers?
 # The same methods on one task with the default PPO evaluation (50k env steps per body), cut to
 # a few hours on 2 cores.
-#   ros2 run pgde_evolver bench --preset ppo-small --out runs/bench-ppo-small --json
+#   ros2 run pgde_bench bench --preset ppo-small --out runs/bench-ppo-small --json
 # What is reduced, against bench-paper.yaml (the paper's protocol):
 #   - 1 task (Pusher-v0, easy; also in bench-standard and Table II), 3 methods, 3 seeds.
 #   - budget 40 evaluations instead of 100, population 8 and 4 offspring per generation (as

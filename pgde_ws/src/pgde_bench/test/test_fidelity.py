@@ -1,4 +1,4 @@
-"""Agreement with EvoGym's measured behaviour (pgde_evaluator.fidelity, bench_fidelity, calibrate)."""
+"""Agreement with EvoGym's measured behaviour (pgde_bench.fidelity, bench_fidelity, calibrate)."""
 
 import json
 import math
@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import pgde_evaluator.tasks  # noqa: F401  (registers the envs)
-from pgde_evaluator import bench_fidelity, calibrate, fidelity, sim
+from pgde_bench import bench_fidelity, calibrate, fidelity
+from pgde_evaluator import sim
 
 REF = fidelity.load_reference()
 
