@@ -15,9 +15,9 @@
 # first generation of GA and CDMEO at seed 0 (the same 8 random bodies) took 5:46 and 5:58, 43-45 s of
 # CPU per evaluation, about 2.3x the estimate: the 9 runs are ~2.2 hours on 2 workers.
 # The whole bench (2026-12-21, sha256:e5ecc3b36cf9d856, an AMD EPYC host, 2 workers): 37-53 min a run two at
-# once, 25 min alone, 6 h 9 min of runs summed: ~3 hours on 2 workers there (docs/results/bench-ppo-small/).
+# once, 25 min alone, 6 h 9 min of runs summed: ~3 hours on 2 workers there (lab/results/bench-ppo-small/).
 # Made again (2026-12-24, sha256:10e1dc648043a630, an AMD EPYC host with AVX-512, 2 workers): 9.1-10.2 min a
-# run two at once, 1 h 27 min of runs summed, 48 min for the whole bench (docs/results/bench-ppo-small/).
+# run two at once, 1 h 27 min of runs summed, 48 min for the whole bench (lab/results/bench-ppo-small/).
 # Seeds 3 and 4 (`--seeds 3 4`, so that 5 runs a side can give p < 0.05; committed there too): 6 runs, 11.8-11.9 min a
 # run two at once with the cores to themselves on that host, about 36 min on 2 workers.
 seeds: [0, 1, 2]

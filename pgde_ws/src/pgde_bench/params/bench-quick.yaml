@@ -10,7 +10,7 @@
 #   - population 8 and 4 offspring per generation (8 generations, so the window-3 ratio adapts
 #     6 times) instead of 10 and 10.
 # Cost measured on the 2-core dev machine: the 39 runs of Tables I and II plus both sweeps (69 runs,
-# 2760 evaluations) took 22 minutes on 2 workers (docs/results/bench-quick); without the sweeps,
+# 2760 evaluations) took 22 minutes on 2 workers (lab/results/bench-quick); without the sweeps,
 # an estimated 10-15 minutes (from the runs' own wall times).  cppn-neat's NEAT step is ~10 ms per generation.
 # Table I's order is the paper's (GA, CPPN-NEAT, CDMEO, PGDE) with random search first.
 seeds: [0, 1, 2]

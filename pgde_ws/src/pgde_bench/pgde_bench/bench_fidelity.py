@@ -10,7 +10,7 @@ scale; the trajectory error; episode ends that agree; how far the body sinks sta
 bodies standing still, then our env steps/s (speed_bot, Walker-v0) in the same run.  With --split
 every figure is given on the calibration part and on the validation part (bodies whose index is
 3 mod 4), which nothing is fitted on: the validation figures are the ones that count.  --extra adds
-the same figures on files of new bodies measured in EvoGym (tools/evogym_measure.py), as rows
+the same figures on files of new bodies measured in EvoGym (lab/scripts/evogym_measure.py), as rows
 "<task> extra"; in the JSON under "<task>/extra".  With --json
 the last line is one object {task: {"rho_dx": .., ...}, "overall": {..}, "static": {..},
 "steps_per_s": ..}; with --split the figure names carry "_calibration" / "_validation".
@@ -67,7 +67,7 @@ def main(argv=None) -> None:
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1, help='replay processes')
     parser.add_argument('--json', action='store_true', help='end with one JSON line of the figures')
     parser.add_argument('--extra', nargs='*', default=[], metavar='FILE',
-                        help="EvoGym measurements of other bodies (tools/evogym_measure.py episodes)")
+                        help="EvoGym measurements of other bodies (lab/scripts/evogym_measure.py episodes)")
     args = parser.parse_args(argv)
     if args.workers < 1:
         parser.error('--workers must be >= 1')

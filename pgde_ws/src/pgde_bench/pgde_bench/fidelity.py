@@ -77,7 +77,7 @@ def split(n_bodies: int) -> dict:
 
 def gait_actions(body: np.ndarray, gait: dict, steps: int) -> np.ndarray:
     """(steps, n_actuators) actions of a reference gait; actuators row-major over the 5x5 grid.  A gait
-    may carry its own ``amplitude`` (tools/fidelity_ceiling.py perturbs the reference's gaits)."""
+    may carry its own ``amplitude`` (lab/scripts/fidelity_ceiling.py perturbs the reference's gaits)."""
     rows, cols = np.nonzero(np.isin(body, (3, 4)))
     if gait['period'] is None:                         # 'rest': every actuator at its initial length
         return np.ones((steps, len(rows)))
@@ -179,7 +179,7 @@ def replay_pairs(tasks, select=range, physics: sim.Physics = sim.PHYSICS, pool=N
 
 
 def replay_measured(path, physics: sim.Physics = sim.PHYSICS, pool=None) -> tuple:
-    """(task, ours, EvoGym's) episodes of a file written by tools/evogym_measure.py (new sampled bodies
+    """(task, ours, EvoGym's) episodes of a file written by lab/scripts/evogym_measure.py (new sampled bodies
     x the reference's gaits, measured in EvoGym with the reference's protocol), keyed by body index."""
     data = json.loads(Path(path).read_text())
     require_reference_gaits(data.get('gaits'), path)

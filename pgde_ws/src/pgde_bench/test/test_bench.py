@@ -426,7 +426,7 @@ def test_preset_base_gives_the_base_with_the_keys_given_replaced(tmp_path):
 
 
 def _tuning_and_standard_presets(relative_path):
-    """A tuning preset committed under docs/results/ (``relative_path`` from the repository's root), and
+    """A tuning preset committed under lab/results/ (``relative_path`` from the repository's root), and
     bench-standard, which its runs are compared with."""
     path = Path(__file__).resolve().parents[4] / relative_path
     return presets.load_preset(str(path)), presets.load_preset('standard')
@@ -439,10 +439,10 @@ def _standard_config_of(standard, spec, tmp_path):
 
 
 def test_tuning_preset_is_bench_standard_on_its_task(tmp_path):
-    # docs/results/tuning-platformjumper/: its pgde and cdmeo runs were made with --preset standard and resumed
+    # lab/results/tuning-platformjumper/: its pgde and cdmeo runs were made with --preset standard and resumed
     # with this preset, so both must ask for the same runs, settings for settings
     tuning, standard = _tuning_and_standard_presets(
-        'docs/results/tuning-platformjumper/bench-tuning-platformjumper.yaml')
+        'lab/results/tuning-platformjumper/bench-tuning-platformjumper.yaml')
     specs = presets.run_specs(tuning)
     assert len(specs) == 8 * 5 and {s.task for s in specs} == {'PlatformJumper-v0'}
     for spec in specs:
@@ -453,10 +453,10 @@ def test_tuning_preset_is_bench_standard_on_its_task(tmp_path):
 
 
 def test_tuning_steps_preset_is_bench_standard_but_for_the_fit_budget(tmp_path):
-    # docs/results/tuning-steps/: its runs are bench-standard's Pusher-v0 runs of GA and PGDE on the tuning seeds,
+    # lab/results/tuning-steps/: its runs are bench-standard's Pusher-v0 runs of GA and PGDE on the tuning seeds,
     # with the open-loop fit given 24,000 env steps; the baseline is --preset standard itself, so nothing else
     # may differ
-    tuning, standard = _tuning_and_standard_presets('docs/results/tuning-steps/bench-tuning-steps-24k.yaml')
+    tuning, standard = _tuning_and_standard_presets('lab/results/tuning-steps/bench-tuning-steps-24k.yaml')
     specs = presets.run_specs(tuning)
     assert sorted((s.method, s.seed) for s in specs) == sorted(
         (m, k) for m in ('ga', 'pgde') for k in (100, 101, 102, 103, 104))

@@ -53,7 +53,7 @@ def test_gait_actions_follow_the_reference_formula():
     assert actions[t, i] == pytest.approx(1.1 + 0.5 * math.sin(2 * math.pi * t / 12 + 2 * math.pi * cols[i] / 5))
     rest = next(g for g in REF['gaits'] if g['period'] is None)
     assert (fidelity.gait_actions(body, rest, 3) == 1.0).all()
-    # a perturbed gait (tools/fidelity_ceiling.py) carries its own amplitude and period
+    # a perturbed gait (lab/scripts/fidelity_ceiling.py) carries its own amplitude and period
     changed = fidelity.gait_actions(body, dict(gait, amplitude=0.48, period=12.5), 20)
     assert changed[t, i] == pytest.approx(1.1 + 0.48 * math.sin(2 * math.pi * t / 12.5 + 2 * math.pi * cols[i] / 5))
 
@@ -168,7 +168,7 @@ def _first_bodies(n, replay_pairs):
 
 
 def measured_file(tmp_path, bodies, gaits=None):
-    """A file as tools/evogym_measure.py writes it, here made of reference episodes (no EvoGym needed)."""
+    """A file as lab/scripts/evogym_measure.py writes it, here made of reference episodes (no EvoGym needed)."""
     path = tmp_path / 'measured.json'
     path.write_text(json.dumps({'task': 'Walker-v0', 'gaits': gaits or fidelity.gait_names(),
                                 'bodies': [REF['bodies'][i] for i in bodies],
