@@ -2,7 +2,6 @@
 with rosbags, an external evaluator, a killed evaluator, a killed-and-resumed evolver, replay."""
 
 import signal
-import sys
 import threading
 
 import pytest

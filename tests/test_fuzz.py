@@ -7,7 +7,6 @@ from pgde_core.ros_conversion import body_to_msg
 from pgde_core.processes import wait_for
 from pgde_evolver.ros_clients import SafeActionClient
 from pgde_interfaces.action import EvaluateMorphology
-from pgde_interfaces.msg import Morphology
 from pgde_interfaces.srv import GenerateOffspring
 
 from fuzz_inputs import GOOD_BODY, bad_body, bad_fitness

@@ -34,7 +34,7 @@ import numpy as np
 from pgde_core.morphology import sample_random_body
 from pgde_evaluator.episodes import SimClock, make_env, rollout
 from pgde_evaluator.evaluation import evaluate_body
-from pgde_bench.fidelity import spearman
+from pgde_bench.stats import spearman
 from pgde_evaluator.open_loop import N_ELITE, SIGMA_0, SIGMA_MIN, PeriodicGait
 
 CEM_POP = 8

@@ -58,7 +58,7 @@ FREE_BODIES = [([[0, 1], [3, 3]], 1.1, 0.5), ([[0, 1], [3, 3]], 1.0, 0.2), ([[0,
 
 
 def gait_action(gait, rows, cols, t, amplitude=0.5, period_scale=1.0):
-    """The reference's gait formula (shared/calibration/README.md); ``amplitude`` and ``period_scale``
+    """The reference's gait formula (evogym_reference.json's "gait_formula"); ``amplitude`` and ``period_scale``
     perturb it (the reference's own: 0.5 and 1)."""
     if gait['period'] is None:
         return np.ones(len(rows))

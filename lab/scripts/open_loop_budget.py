@@ -26,7 +26,7 @@ import numpy as np
 
 from pgde_core.morphology import sample_random_body
 from pgde_evaluator.evaluation import DEFAULT_STEPS, evaluate_body
-from pgde_bench.fidelity import spearman
+from pgde_bench.stats import spearman
 
 FULL = DEFAULT_STEPS['open_loop']
 SEEDS = (0, 1)

@@ -34,6 +34,7 @@ from pgde_evaluator import sim
 from pgde_evaluator.tasks import ENV_CLASSES
 
 from .share import share_file
+from .stats import spearman
 
 REFERENCE_FILE = 'evogym_reference.json'
 SAMPLE_EVERY = 25            # the reference's centre-of-mass sampling, env steps
@@ -190,24 +191,6 @@ def replay_measured(path, physics: sim.Physics = sim.PHYSICS, pool=None) -> tupl
 
 
 # ---- figures -----------------------------------------------------------------------------------------
-def ranks(x: np.ndarray) -> np.ndarray:
-    """Ranks 0..n-1, ties sharing their mean rank (as Spearman's rho needs)."""
-    x = np.asarray(x, dtype=float)
-    order = np.argsort(x, kind='mergesort')
-    r = np.empty(len(x))
-    r[order] = np.arange(len(x))
-    _, inverse, counts = np.unique(x, return_inverse=True, return_counts=True)
-    sums = np.bincount(inverse, weights=r)
-    return (sums / counts)[inverse]
-
-
-def spearman(a, b) -> float:
-    ra, rb = ranks(a), ranks(b)
-    if ra.std() == 0 or rb.std() == 0:
-        return float('nan')
-    return float(np.corrcoef(ra, rb)[0, 1])
-
-
 def _trajectory_error(ours: Episode, evo: Episode) -> float:
     n = min(len(ours.com), len(evo.com))
     d = (ours.com[:n] - ours.com[0]) - (evo.com[:n] - evo.com[0])

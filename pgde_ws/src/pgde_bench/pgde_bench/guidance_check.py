@@ -58,6 +58,7 @@ import numpy as np
 
 from pgde_evolver.bag import read_run
 from .runs import generator_for
+from .stats import spearman
 from .presets import GENERATOR_VERSION_KEY, generator_settings
 from pgde_evolver.loop import cpu_kind
 
@@ -70,14 +71,8 @@ SAME_CPU_LOSS_RTOL, OTHER_CPU_LOSS_RTOL = 1e-5, 2e-2
 
 
 def _spearman(a, b) -> float:
-    """Rank correlation, ties sharing their mean rank (the ranks of eq. 1)."""
-    from pgde_generator.preference import soft_targets
-    if len(a) < 3:  # a rank correlation of two bodies says nothing
-        return math.nan
-    ra, rb = soft_targets(a), soft_targets(b)
-    if ra.std() == 0 or rb.std() == 0:
-        return math.nan
-    return float(np.corrcoef(ra, rb)[0, 1])
+    """Spearman's rho over a generation's bodies; nan for fewer than three (a rank correlation of two says nothing)."""
+    return spearman(a, b) if len(a) >= 3 else math.nan
 
 
 def _mean(values) -> float:

@@ -25,7 +25,6 @@ from .presets import GENERATOR_VERSION_KEY, SIMULATOR_VERSION_KEY, RunSpec
 NAMING_PARAMETERS = ('run_id', 'record_dir')
 # What a run on ROS evaluators records there: the bench cannot see the evaluators' code.
 ROS_SIMULATOR = 'ROS evaluators (not fingerprinted)'
-BAG_NAME = re.compile(r'^seed(\d+)\.mcap$')
 
 
 # ---------------------------------------------------------------------------------------------

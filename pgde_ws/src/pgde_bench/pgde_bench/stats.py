@@ -204,3 +204,22 @@ def compare_over_tasks(pairs: Sequence[tuple]) -> PooledComparison:
         verdict = HOLDS if p < SIGNIFICANCE else HOLDS_NOT_SIGNIFICANT
     ahead = sum(mean_std(a)[0] >= mean_std(b)[0] for a, b in pairs)
     return PooledComparison(len(pairs), ahead, u_excess, p, verdict)
+
+
+def ranks(x: np.ndarray) -> np.ndarray:
+    """Ranks 0..n-1, ties sharing their mean rank (as Spearman's rho needs)."""
+    x = np.asarray(x, dtype=float)
+    order = np.argsort(x, kind='mergesort')
+    r = np.empty(len(x))
+    r[order] = np.arange(len(x))
+    _, inverse, counts = np.unique(x, return_inverse=True, return_counts=True)
+    sums = np.bincount(inverse, weights=r)
+    return (sums / counts)[inverse]
+
+
+def spearman(a, b) -> float:
+    """Spearman's rank correlation; nan when either side is constant."""
+    ra, rb = ranks(a), ranks(b)
+    if ra.std() == 0 or rb.std() == 0:
+        return float('nan')
+    return float(np.corrcoef(ra, rb)[0, 1])

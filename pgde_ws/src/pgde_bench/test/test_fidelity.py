@@ -36,13 +36,6 @@ def test_reference_is_shipped_whole():
         assert all(len(gaits) == len(REF['gaits']) for gaits in task['results'])
 
 
-def test_spearman_and_ranks_against_hand_values():
-    assert fidelity.spearman([1, 2, 3, 4], [1, 2, 4, 3]) == pytest.approx(0.8)      # 1 - 6*2/(4*15)
-    assert fidelity.spearman([1, 2, 3], [3, 2, 1]) == pytest.approx(-1.0)
-    np.testing.assert_allclose(fidelity.ranks([5.0, 1.0, 5.0, 2.0]), [2.5, 0.0, 2.5, 1.0])
-    assert math.isnan(fidelity.spearman([1, 1, 1], [1, 2, 3]))
-
-
 def test_gait_actions_follow_the_reference_formula():
     body = np.array(REF['bodies'][0])                  # speed_bot: actuators row-major
     gait = next(g for g in REF['gaits'] if g['name'] == 'colwave12')

@@ -176,3 +176,10 @@ def test_stratified_test_refuses_what_it_cannot_enumerate_or_test():
     many = (list(range(11)), list(range(11, 22)))   # 11 vs 11: 705,432 splits
     with pytest.raises(ValueError, match='splits'):
         stats.stratified_greater_p_value([many])
+
+
+def test_spearman_and_ranks_against_hand_values():
+    assert stats.spearman([1, 2, 3, 4], [1, 2, 4, 3]) == pytest.approx(0.8)      # 1 - 6*2/(4*15)
+    assert stats.spearman([1, 2, 3], [3, 2, 1]) == pytest.approx(-1.0)
+    np.testing.assert_allclose(stats.ranks([5.0, 1.0, 5.0, 2.0]), [2.5, 0.0, 2.5, 1.0])
+    assert math.isnan(stats.spearman([1, 1, 1], [1, 2, 3]))

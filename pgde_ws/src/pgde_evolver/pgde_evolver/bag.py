@@ -20,9 +20,9 @@ from rclpy.serialization import deserialize_message
 
 from .config import EvolutionConfig
 from .loop import Candidate, EvalResult, GenerationSummary, RunState
-from .messages import (MESSAGE_TYPES, TOPIC_BEST_BODY_IMAGE, TOPIC_CANDIDATES, TOPIC_EVALUATIONS,
-                       TOPIC_GENERATION, TOPIC_GENERATOR_REPORT, TOPIC_RUN_INFO, TOPICS, batch_from_msg,
-                       evaluation_from_msg, report_from_msg, run_info_from_msg, summary_from_msg, type_name)
+from .messages import (TOPIC_BEST_BODY_IMAGE, TOPIC_CANDIDATES, TOPIC_EVALUATIONS, TOPIC_GENERATION,
+                       TOPIC_GENERATOR_REPORT, TOPIC_RUN_INFO, TOPICS, batch_from_msg, evaluation_from_msg,
+                       report_from_msg, run_info_from_msg, summary_from_msg, type_name)
 from .streams import evaluation_seed
 
 # A record longer than this is taken as corruption (a whole bag of a 200-evaluation run is ~1 MB).

@@ -44,10 +44,6 @@ TOPICS: Dict[str, type] = {
 # Published transient_local (latched), so a viewer that connects mid-run sees the latest state.
 LATCHED_TOPICS = (TOPIC_GENERATION, TOPIC_BEST_BODY_IMAGE)
 BEST_BODY_CELL_PX = 32   # pixels per voxel of the best body's picture (a 5x5 body: 160 x 160)
-# Types a bag may contain, by their ROS 2 name; nothing else is ever deserialised.
-MESSAGE_TYPES: Dict[str, type] = {f'pgde_interfaces/msg/{cls.__name__}': cls
-                                  for cls in (RunInfo, MorphologyBatch, Evaluation, Generation, GeneratorReport,
-                                              Morphology)}
 
 
 def type_name(cls: type) -> str:

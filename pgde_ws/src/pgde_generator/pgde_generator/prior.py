@@ -8,7 +8,6 @@ sit beside it as JSON (``prior.json``).
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Optional, Union
@@ -94,7 +93,3 @@ def load_prior(path: Union[str, Path, None] = None) -> Prior:
     prior.path = path
     return prior
 
-
-def load_recipe(path: Union[str, Path, None] = None) -> dict:
-    path = Path(path) if path else shipped_weights_dir() / RECIPE_NAME
-    return json.loads(Path(path).read_text())
