@@ -58,7 +58,8 @@ def test_evaluator_survives_malformed_goals(ros_node, processes):
     kinds = {e.split(':')[0] for e in errors}
     assert any('task' in e for e in errors) and any('invalid body' in e for e in errors), kinds
     record_reliability('bad input', f'{N_FUZZ} malformed goals to an evaluator (bad sizes, unknown voxel values, '
-                       'disconnected, no actuator, unknown tasks)', f'{N_FUZZ}/{N_FUZZ} clear errors, node kept serving')
+                       'disconnected, no actuator, unknown tasks)',
+                       f'{N_FUZZ}/{N_FUZZ} clear errors, node kept serving')
 
 
 def bad_request(rng):

@@ -117,7 +117,8 @@ def test_gait_search_draws_periods_in_the_range_asked_and_the_pairs_are_compared
     evogym_measure, ceiling = load_script('evogym_measure'), load_script('open_loop_ceiling')
     body = np.array(evogym_measure.SPEED_BOT)
     # the default is the whole family: the same numbers as a plain draw in the unit cube
-    assert np.array_equal(evogym_measure.random_gaits(np.random.default_rng(4), 5), np.random.default_rng(4).random((5, 4)))
+    assert np.array_equal(evogym_measure.random_gaits(np.random.default_rng(4), 5),
+                          np.random.default_rng(4).random((5, 4)))
     short = evogym_measure.random_gaits(np.random.default_rng(4), 200, (6.0, 12.0))
     periods = [PeriodicGait(body, z).period for z in short]
     assert 6.0 <= min(periods) and max(periods) <= 12.0 and max(periods) - min(periods) > 5.0

@@ -110,7 +110,8 @@ def summarize(results):
     for (name, budget, seed), by_body in sorted(fit.items()):
         if seed not in (SEEDS[0], LONG_SEED):
             continue
-        runs = [np.array([fit[(name, budget, s)][i] for i in range(n)]) for s in ((seed,) if seed == LONG_SEED else SEEDS)]
+        seeds = (seed,) if seed == LONG_SEED else SEEDS
+        runs = [np.array([fit[(name, budget, s)][i] for i in range(n)]) for s in seeds]
         row = {'fitter': name, 'budget': budget, 'mean': [round(float(r.mean()), 3) for r in runs],
                'vs_best': float(np.mean([spearman(r, best) for r in runs])),
                'vs_best_top': float(np.mean([spearman(r[top], best[top]) for r in runs])),
@@ -147,7 +148,8 @@ def main():
             bodies = [sample_random_body(rng).tolist() for _ in range(args.bodies)]
         task = f'pgde/{args.task}'
         jobs = [('cem', task, i, b, 4 * args.budget, LONG_SEED) for i, b in enumerate(bodies)]
-        jobs += [(name, task, i, b, args.budget, s) for name in args.fitters for s in SEEDS for i, b in enumerate(bodies)]
+        jobs += [(name, task, i, b, args.budget, s)
+                 for name in args.fitters for s in SEEDS for i, b in enumerate(bodies)]
         t0 = time.monotonic()
         with Pool(args.workers) as pool:
             results = pool.map(job, jobs, chunksize=1)
@@ -156,11 +158,14 @@ def main():
         saved['summary'] = summarize(saved['results'])
     json.dump(saved, open(args.out, 'w'))
     s = saved['summary']
-    print(f'{args.task if not args.summarize else saved["task"]}: {s["bodies"]} bodies, best found {s["best_found_mean"]:.3f} on average')
-    print(f'{"fitter":10s} {"budget":>7s} {"mean (seeds)":>14s} {"repeat":>7s} {"top":>6s} {"vs best":>8s} {"top":>6s} {"gap":>6s}')
+    name = args.task if not args.summarize else saved['task']
+    print(f'{name}: {s["bodies"]} bodies, best found {s["best_found_mean"]:.3f} on average')
+    print(f'{"fitter":10s} {"budget":>7s} {"mean (seeds)":>14s} {"repeat":>7s} {"top":>6s} {"vs best":>8s} {"top":>6s} '
+          f'{"gap":>6s}')
     for r in s['rows']:
-        print(f'{r["fitter"]:10s} {r["budget"]:7d} {"/".join(map(str, r["mean"])):>14s} {r.get("repeat", float("nan")):7.3f} '
-              f'{r.get("repeat_top", float("nan")):6.3f} {r["vs_best"]:8.3f} {r["vs_best_top"]:6.3f} {r["gap"]:6.3f}')
+        print(f'{r["fitter"]:10s} {r["budget"]:7d} {"/".join(map(str, r["mean"])):>14s} '
+              f'{r.get("repeat", float("nan")):7.3f} {r.get("repeat_top", float("nan")):6.3f} {r["vs_best"]:8.3f} '
+              f'{r["vs_best_top"]:6.3f} {r["gap"]:6.3f}')
 
 
 if __name__ == '__main__':

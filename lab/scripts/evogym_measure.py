@@ -133,7 +133,8 @@ def perturbed(args):
         Path(args.out).write_text(json.dumps({
             'task': args.task, 'gaits': [g['name'] for g in ref['gaits']], 'reference_indices': indices[:n],
             'amplitude': args.amplitude, 'period_scale': args.period_scale,
-            'protocol': 'the reference\'s bodies and protocol; gait 1.1 + amplitude sin(2 pi t / (period x period_scale) + phase)',
+            'protocol': 'the reference\'s bodies and protocol; '
+                        'gait 1.1 + amplitude sin(2 pi t / (period x period_scale) + phase)',
             'results': results}))
         print(f'{args.task}: body {n}/{len(indices)}', flush=True)
 
@@ -187,11 +188,13 @@ def gait_search(args):
     for n, body in enumerate(bodies, 1):
         results.append(gait_returns(args.task, body, gaits))
         Path(args.out).write_text(json.dumps({
-            'task': args.task, 'sampler_seed': args.seed, 'period_range': list(args.period_range), 'gaits': gaits.tolist(),
+            'task': args.task, 'sampler_seed': args.seed, 'period_range': list(args.period_range),
+            'gaits': gaits.tolist(),
             'first_actions': first_actions(bodies[0], gaits),
             'protocol': GAITS_PROTOCOL + '; bodies[0] is speed_bot', 'bodies': [b.tolist() for b in bodies[:n]],
             'results': results}))
-        print(f'{args.task}: body {n}/{len(bodies)}, best return {max(r["return"] for r in results[-1]):.3f}', flush=True)
+        best = max(r['return'] for r in results[-1])
+        print(f'{args.task}: body {n}/{len(bodies)}, best return {best:.3f}', flush=True)
 
 
 def gaits_of_file(args):

@@ -11,14 +11,16 @@ fit is repeated with the run's own evaluation seed, and its fitness checked agai
     python lab/scripts/evolved_in_evogym.py export runs/bench-standard --task Pusher-v0 --out evolved.json
     /tmp/evogym-venv/bin/python lab/scripts/evogym_measure.py gaits evolved.json --out evolved-evogym.json
     /tmp/evogym-venv/bin/python lab/scripts/evogym_measure.py fit evolved.json --out evolved-evogym-fit.json
-    python lab/scripts/evolved_in_evogym.py compare evolved.json evolved-evogym.json --fit evolved-evogym-fit.json [--json]
+    python lab/scripts/evolved_in_evogym.py compare evolved.json evolved-evogym.json \
+        --fit evolved-evogym-fit.json [--json]
 
 ``export`` also evaluates each body once more in ours at another seed: our evaluator's agreement with itself
-on these bodies is the yardstick for EvoGym's.  ``compare`` prints per body the return in both simulators under the fitted gait and under the best of the
-random gaits, and (``--fit``) the fitness our open-loop evaluator gives the body on EvoGym's env (the same
-fitter, seed and steps as the bench's evaluation: what the bench would have recorded in EvoGym) with the
-return in ours of the gait that fit chose (compare plays it, a few seconds); Spearman's rho over the bodies
-for each; each method's mean of each; and both fitted gaits' returns by the gait's period.
+on these bodies is the yardstick for EvoGym's.  ``compare`` prints per body the return in both simulators
+under the fitted gait and under the best of the random gaits, and (``--fit``) the fitness our open-loop
+evaluator gives the body on EvoGym's env (the same fitter, seed and steps as the bench's evaluation: what the
+bench would have recorded in EvoGym) with the return in ours of the gait that fit chose (compare plays it, a
+few seconds); Spearman's rho over the bodies for each; each method's mean of each; and both fitted gaits'
+returns by the gait's period.
 """
 
 import argparse
@@ -176,17 +178,19 @@ def print_comparison(result: dict) -> None:
     print(f"{'method':<18} {'seed':>4} {header}")
     for r in result['bodies']:
         print(f"{r['method']:<18} {r['seed']:>4} {figures(r)}")
-    print(f"\nSpearman rho over the bodies, ours vs EvoGym: fitness (our evaluator on each) {result['rho_fitness']:.3f}, "
+    print(f"\nSpearman rho over the bodies, ours vs EvoGym: fitness (our evaluator on each) "
+          f"{result['rho_fitness']:.3f}, "
           f"the gait fitted in ours {result['rho_fitted']:.3f}, the best random gait {result['rho_random_best']:.3f}; "
           f"the gait fitted in EvoGym {result['rho_evogym_fit']:.3f}; "
           f"ours vs ours at another evaluation seed ('again'): {result['rho_fitness_repeat']:.3f}")
     print(f"\n{'method (mean over seeds)':<20} {'n':>2} {header}")
     for m, s in sorted(result['per_method'].items(), key=lambda kv: -kv[1]['fitness']):
         print(f"{m:<20} {s['n']:>2} {figures(s)}")
-    print(f"\n{'by the period of the fitted gait (env steps)':<44} {'n':>3} {'ours':>6} {'EvoGym':>7} {'ours - EvoGym':>14}")
+    print(f"\n{'by the period of the fitted gait (env steps)':<44} {'n':>3} {'ours':>6} {'EvoGym':>7} "
+          f"{'ours - EvoGym':>14}")
     for c in result['by_period']:
-        print(f"{c['gait']:<20} {c['period_from']:>6.0f} <= period < {c['period_to']:<5.0f} {c['n']:>3} {c['ours']:>6.2f} "
-              f"{c['evogym']:>7.2f} {c['ours'] - c['evogym']:>+14.2f}")
+        print(f"{c['gait']:<20} {c['period_from']:>6.0f} <= period < {c['period_to']:<5.0f} {c['n']:>3} "
+              f"{c['ours']:>6.2f} {c['evogym']:>7.2f} {c['ours'] - c['evogym']:>+14.2f}")
 
 
 def main(argv=None):

@@ -38,8 +38,8 @@ def perturbed_gaits(data: dict) -> list:
     """The reference's gaits as the file's EvoGym run changed them."""
     fidelity.require_reference_gaits(data.get('gaits'), data['task'])
     gaits = fidelity.load_reference()['gaits']
-    return [g if g['period'] is None else dict(g, amplitude=data['amplitude'], period=g['period'] * data['period_scale'])
-            for g in gaits]
+    return [g if g['period'] is None
+            else dict(g, amplitude=data['amplitude'], period=g['period'] * data['period_scale']) for g in gaits]
 
 
 def moving_abs_dx(episodes: dict, gaits: list) -> np.ndarray:

@@ -87,7 +87,8 @@ def main():
     parser.add_argument('--budgets', type=int, nargs='+', default=[6000])
     parser.add_argument('--workers', type=int, default=2)
     parser.add_argument('--seed', type=int, default=0, help='seed of the body sampler')
-    parser.add_argument('--summarize', metavar='FILE', help='only recompute the figures of a saved output (its last line)')
+    parser.add_argument('--summarize', metavar='FILE',
+                        help='only recompute the figures of a saved output (its last line)')
     args = parser.parse_args()
     if args.summarize:
         saved = json.loads(Path(args.summarize).read_text().strip().splitlines()[-1])

@@ -75,7 +75,8 @@ def check_gaits(body, gaits, first_actions):
 
 def summary(per_gait):
     best = max(per_gait, key=lambda r: r['return'])
-    return {'best_return': best['return'], 'x_max_of_best': best['x_max'], 'x_max_any': max(r['x_max'] for r in per_gait)}
+    return {'best_return': best['return'], 'x_max_of_best': best['x_max'],
+            'x_max_any': max(r['x_max'] for r in per_gait)}
 
 
 def compare(data, extra_gaits=0):
@@ -111,7 +112,8 @@ def pair_figures(pairs) -> dict:
         return {'n': len(pairs)}
     ours_dx, evogym_dx = (np.array([p[side]['dx'] for p in pairs]) for side in ('ours', 'evogym'))
     return {'n': len(pairs), 'rho_dx': float(spearmanr(ours_dx, evogym_dx)[0]),
-            'rho_return': float(spearmanr([p['ours']['return'] for p in pairs], [p['evogym']['return'] for p in pairs])[0]),
+            'rho_return': float(spearmanr([p['ours']['return'] for p in pairs],
+                                          [p['evogym']['return'] for p in pairs])[0]),
             'scale': float(np.abs(ours_dx).mean() / np.abs(evogym_dx).mean()),
             'scale_top': scale_on_top(np.abs(ours_dx), np.abs(evogym_dx), TOP_SHARE),
             'return_ours': float(np.mean([p['ours']['return'] for p in pairs])),
@@ -166,7 +168,8 @@ def main(argv=None):
         e, o = row['evogym'], row['ours']
         print(f"{row['body']:<10} {e['best_return']:>11.3f} {e['x_max_of_best']:>9.1f} {e['x_max_any']:>9.1f}   "
               f"{o['best_return']:>9.3f} {o['x_max_of_best']:>9.1f} {o['x_max_any']:>9.1f}"
-              + (f"   {args.extra_gaits} more gaits, any x_max {row['ours_extra_x_max_any']:.1f}" if args.extra_gaits else ''))
+              + (f"   {args.extra_gaits} more gaits, any x_max {row['ours_extra_x_max_any']:.1f}"
+                 if args.extra_gaits else ''))
     # files measured before gait-search recorded x displacements have returns and furthest x only
     periods = by_period(rows) if all('dx' in p['evogym'] for row in rows for p in row['pairs']) else None
     if periods:

@@ -5,7 +5,8 @@ One hash over every state, observation and reward of a fixed set of episodes: th
 versions of pgde_evaluator means that they simulate the same physics, bit for bit, on these episodes.
 
     python lab/scripts/physics_digest.py [--steps 300] [--tasks Walker-v0 ...]
-    PYTHONPATH=pgde_ws/src/pgde_evaluator:$PYTHONPATH python lab/scripts/physics_digest.py    # the sources, not the install
+    # the sources, not the install:
+    PYTHONPATH=pgde_ws/src/pgde_evaluator:$PYTHONPATH python lab/scripts/physics_digest.py
 
 bench_sim's three bodies (full mixed 5x5, sparse walker, speed_bot) on each task, reset with seed 3, random
 actions of a generator seeded 5, ``--steps`` env steps each (an episode that ends is reset and goes on); the

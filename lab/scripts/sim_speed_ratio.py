@@ -6,9 +6,9 @@
 Loads pgde_evaluator/sim.py (and the kernels it imports) as it was at git revision REV beside the
 present one and steps the same bodies (bench_sim's three) with the same random actions, alternately, on
 Walker-v0's terrain, timing CPU time of World.step only, after one untimed run of each (numba compiles).
-Prints each model's steps/s (medians over the repeats) and present/REV.  On a machine whose speed drifts between runs (this project's, by +-25 %), the ratio is the figure to
-trust; bench_sim's absolute figures are not.  Run it in the project's environment
-(``source pgde_ws/install/setup.bash``).
+Prints each model's steps/s (medians over the repeats) and present/REV.  On a machine whose speed drifts
+between runs (this project's, by +-25 %), the ratio is the figure to trust; bench_sim's absolute figures are
+not.  Run it in the project's environment (``source pgde_ws/install/setup.bash``).
 """
 
 import argparse
@@ -37,7 +37,8 @@ def load_sim_at(rev: str):
     package.mkdir()
     (package / '__init__.py').write_text('')
     for name in SIM_MODULES:
-        shown = subprocess.run(['git', 'show', f'{rev}:{PACKAGE_PATH}/{name}'], capture_output=True, text=True, cwd=root)
+        shown = subprocess.run(['git', 'show', f'{rev}:{PACKAGE_PATH}/{name}'], capture_output=True, text=True,
+                               cwd=root)
         if shown.returncode == 0:
             (package / name).write_text(shown.stdout)
         elif name == 'sim.py':

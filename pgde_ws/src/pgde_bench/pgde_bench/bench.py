@@ -141,7 +141,8 @@ def _parser():
     p = argparse.ArgumentParser(prog='bench', description=__doc__.split('\n\n')[0],
                                 epilog='--on-ros sends every evaluation to the evaluator nodes on the ROS graph '
                                        '(see docs/bench.md).')
-    p.add_argument('--preset', default='quick', help=f'{", ".join(PRESETS)}, or a path to a preset YAML (default quick)')
+    p.add_argument('--preset', default='quick',
+                   help=f'{", ".join(PRESETS)}, or a path to a preset YAML (default quick)')
     p.add_argument('--out', default='bench-runs', help='bags go to OUT/<task>/<method>/seed<k>.mcap')
     p.add_argument('--workers', type=int, default=None, help='processes, i.e. runs at once (default: the preset\'s, '
                    'else one per core; with --on-ros enough to keep the evaluators busy)')
@@ -158,8 +159,9 @@ def _parser():
                         '"generator:" section; runs with other settings need another --out')
     p.add_argument('--report-dir', default=None, help='tables and plots go here (default OUT/report)')
     p.add_argument('--report-only', action='store_true', help='run nothing; write the report from the bags in OUT')
-    p.add_argument('--on-ros', action='store_true', help='send every evaluation to the evaluator nodes on the ROS graph '
-                   '(start them with the preset\'s evaluator mode)')
+    p.add_argument('--on-ros', action='store_true',
+                   help='send every evaluation to the evaluator nodes on the ROS graph '
+                        '(start them with the preset\'s evaluator mode)')
     p.add_argument('--discovery-wait', type=float, default=30.0, metavar='S',
                    help='with --on-ros: seconds to wait for the first evaluator (default 30)')
     return p

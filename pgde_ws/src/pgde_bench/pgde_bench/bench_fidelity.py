@@ -56,7 +56,8 @@ def print_table(result: dict, parts: bool) -> None:
     for scope, row in result.items():
         for s in suffixes:
             cells = ''.join(f'{row[f + s]:14.3f}' for f in FIGURES)
-            print(f'{scope:22s} {s.strip("_") or "all":12s}{cells}{row["ends_ours" + s]:>5d}/{row["ends_evogym" + s]:<4d}')
+            ends = f'{row["ends_ours" + s]:>5d}/{row["ends_evogym" + s]:<4d}'
+            print(f'{scope:22s} {s.strip("_") or "all":12s}{cells}{ends}')
 
 
 def main(argv=None) -> None:

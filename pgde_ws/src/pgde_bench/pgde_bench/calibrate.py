@@ -102,7 +102,9 @@ def _key(physics: dict) -> tuple:
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--search', choices=('random', 'local'), default='random')
-    parser.add_argument('--trials', type=int, default=24, help='at most this many trials (local: a pass is 2 per constant; it stops when a pass moves nothing)')
+    parser.add_argument('--trials', type=int, default=24,
+                        help='at most this many trials (local: a pass is 2 per constant; '
+                             'it stops when a pass moves nothing)')
     parser.add_argument('--min-gain', type=float, default=0.005,
                         help='local: a move is kept only if it raises the best score by more than this')
     parser.add_argument('--seed', type=int, default=0)
@@ -111,8 +113,10 @@ def main(argv=None) -> None:
     parser.add_argument('--start', metavar='FILE',
                         help="go on from an earlier search's output: start at its best, skip constants it tried")
     parser.add_argument('--every', type=int, default=1,
-                        help='use every k-th calibration body (faster; 2 picked constants that were worse on all of it)')
-    parser.add_argument('--tasks', nargs='*', default=fidelity.reference_tasks(), choices=fidelity.reference_tasks())
+                        help='use every k-th calibration body '
+                             '(faster; 2 picked constants that were worse on all of it)')
+    parser.add_argument('--tasks', nargs='*', default=fidelity.reference_tasks(),
+                        choices=fidelity.reference_tasks())
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1)
     parser.add_argument('--out', default='calibration.json')
     args = parser.parse_args(argv)

@@ -252,10 +252,12 @@ def main(argv=None) -> int:
         names = ('guided_distance', 'guided_score', 'unguided_distance', 'unguided_score')
         print(f'\n{"task":<22}{"method":<18}{"seed":>5}{"lambda":>9}' + ''.join(f'{c:>20}' for c in names))
         for r in pulls:
-            print(f'{r["task"]:<22}{r["method"]:<18}{r["seed"]:>5}{r["lam"]:>9g}' + ''.join(f'{r[c]:>20.3f}' for c in names))
+            print(f'{r["task"]:<22}{r["method"]:<18}{r["seed"]:>5}{r["lam"]:>9g}'
+                  + ''.join(f'{r[c]:>20.3f}' for c in names))
         for task, method, lam in sorted({(r['task'], r['method'], r['lam']) for r in pulls}):
             rs = [r for r in pulls if (r['task'], r['method'], r['lam']) == (task, method, lam)]
-            print(f'{task:<22}{method:<18}{"mean":>5}{lam:>9g}' + ''.join(f'{_mean([r[c] for r in rs]):>20.3f}' for c in names))
+            print(f'{task:<22}{method:<18}{"mean":>5}{lam:>9g}'
+                  + ''.join(f'{_mean([r[c] for r in rs]):>20.3f}' for c in names))
     if args.json:
         print(json.dumps(rows))
     return 0

@@ -66,7 +66,7 @@ def test_tiny_bench_writes_tables_plots_json_then_resumes_nothing(tiny, capsys):
     code, lines = run_main(capsys, '--preset', preset, '--out', out, '--weights', weights, '--json')
     assert code == 0
     assert '6 to run' in lines[0]
-    assert sum('/6 done | ETA' in l for l in lines) == 6  # one line per finished run
+    assert sum('/6 done | ETA' in line for line in lines) == 6  # one line per finished run
 
     summary = json.loads(lines[-1])
     assert set(summary) == {'Walker-v0'} and set(summary['Walker-v0']) == {'ga', 'cppn-neat', 'pgde'}
@@ -82,18 +82,19 @@ def test_tiny_bench_writes_tables_plots_json_then_resumes_nothing(tiny, capsys):
 
     tables = (out / 'report' / 'tables.md').read_text()
     assert '## Table I' in tables and '| Task | GA | CPPN-NEAT | PGDE |' in tables
-    row = next(l for l in tables.splitlines() if l.startswith('| Walker-v0 |'))
+    row = next(line for line in tables.splitlines() if line.startswith('| Walker-v0 |'))
     means = {m: np.mean(v) for m, v in summary['Walker-v0'].items()}
     best = [m for m in means if means[m] == max(means.values())]
     assert row.count('**') == 2 * len(best)  # the best mean in bold (every method that ties for it)
     mean = np.mean(summary['Walker-v0']['ga'])
     assert f'{mean:.2f}(' in row
-    diag = next(l for l in tables.splitlines() if l.startswith('| Walker-v0 | PGDE |') and 'confidence' not in l
-                and l.count('|') == 9)
+    diag = next(line for line in tables.splitlines()
+                if line.startswith('| Walker-v0 | PGDE |') and 'confidence' not in line and line.count('|') == 9)
     assert diag.split('|')[-2].strip() == '0'  # no generator failures
     n_d = [g.n_d for seed in range(2) for g in read_run(out / 'Walker-v0' / 'pgde' / f'seed{seed}.mcap').summaries[1:]]
     assert diag.split('|')[5].strip() == f'{np.mean(n_d):.1f}'  # N_d a generation, from the bags
-    ga_diag = next(l for l in tables.splitlines() if l.startswith('| Walker-v0 | GA |') and l.count('|') == 9)
+    ga_diag = next(line for line in tables.splitlines()
+                   if line.startswith('| Walker-v0 | GA |') and line.count('|') == 9)
     assert ga_diag.split('|')[5].strip() == '0.0'  # GA makes no diffusion offspring and has no generator figures:
     assert ga_diag.split('|')[6].strip() == '-'
     for name in ('curves_Walker-v0.png', 'pm_Walker-v0.png', 'bodies_Walker-v0.png'):
@@ -116,8 +117,8 @@ def test_tiny_bench_writes_tables_plots_json_then_resumes_nothing(tiny, capsys):
                        for r in g.offspring]
             areas.append(np.mean(np.maximum.accumulate(fitness)[:8]))
         assert cell['auc']['values'] == pytest.approx(areas)
-        row = next(l for l in tables.splitlines() if l.startswith(f'| Walker-v0 | {records.title(method)} | 2 | '
-                                                                  + ', '.join(f'{a:.3f}' for a in areas)))
+        start = f'| Walker-v0 | {records.title(method)} | 2 | ' + ', '.join(f'{a:.3f}' for a in areas)
+        row = next(line for line in tables.splitlines() if line.startswith(start))
         assert row.endswith(f'| [{cell["auc"]["low"]:.2f}, {cell["auc"]["high"]:.2f}] |')
     assert statistics['ordering'] == {'best': {}, 'auc': {}}  # no random and no CDMEO: no ordering to check
 
@@ -150,7 +151,7 @@ def test_truncated_bag_is_resumed_to_the_same_run(tiny, capsys, tmp_path):
     code, lines = run_main(capsys, '--preset', preset, '--out', work, '--weights', weights, '--methods', 'ga')
     assert code == 0
     assert '1 to run (1 resumed from partial bags)' in lines[0]
-    assert any('(resumed)' in l for l in lines)
+    assert any('(resumed)' in line for line in lines)
     assert sorted(p.name for p in bag.parent.glob('*.mcap')) == ['seed0.mcap', 'seed1.mcap']  # one bag per run
     resumed = read_run(bag)
     assert resumed.summaries[-1].evaluations_used == 8
@@ -184,7 +185,7 @@ def test_bag_with_other_parameters_is_reported_not_overwritten(tiny, capsys, tmp
                             presets.run_specs(presets.load_preset(str(other)), methods=['ga'], seeds=[0]),
                             work, workers=1, log=lines.append)
     assert infos == []
-    assert any('budget: 8 in the bag, 10 now' in l for l in lines)
+    assert any('budget: 8 in the bag, 10 now' in line for line in lines)
     assert (work / 'Walker-v0' / 'ga' / 'seed0.mcap').read_bytes() == before
 
 
@@ -259,7 +260,7 @@ def test_report_says_when_runs_of_two_simulators_are_mixed():
     # methods are compared within a task: two tasks of two simulators are no mix, but named
     per_task = {**one, ('Pusher-v0', 'ga', 0): record('sha256:bbbb')}
     assert provenance.simulator_text(per_task) == ('one per task (each table compares runs of one simulator): '
-                                                      'Pusher-v0: 1 runs by sha256:bbbb; Walker-v0: 2 runs by sha256:aaaa')
+                                                   'Pusher-v0: 1 runs by sha256:bbbb; Walker-v0: 2 runs by sha256:aaaa')
 
 
 def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
@@ -340,7 +341,8 @@ def test_guidance_pull_draws_guided_and_unguided_samples(tiny, monkeypatch):
     assert (zero['lam'], strong['lam'], zero['seed']) == (0.0, 300.0, 0)
     # guidance of scale 0 draws the unguided samples (same seed); the unguided ones do not depend on lambda
     assert (zero['guided_distance'], zero['guided_score']) == (zero['unguided_distance'], zero['unguided_score'])
-    assert (strong['unguided_distance'], strong['unguided_score']) == (zero['unguided_distance'], zero['unguided_score'])
+    unguided = ('unguided_distance', 'unguided_score')
+    assert [strong[k] for k in unguided] == [zero[k] for k in unguided]
     assert 0 <= strong['guided_score'] <= 1 and strong['guided_distance'] >= 1  # new bodies only
 
 
@@ -474,7 +476,8 @@ def test_bad_preset_is_named(tmp_path, capsys):
     assert bench.main(['--preset', str(tmp_path / 'missing.yaml')]) == 2
     good = tmp_path / 'tiny.yaml'
     good.write_text(TINY)
-    assert bench.main(['--preset', str(good), '--out', str(tmp_path / 'out'), '--weights', str(tmp_path / 'no.pt')]) == 2
+    assert bench.main(['--preset', str(good), '--out', str(tmp_path / 'out'),
+                       '--weights', str(tmp_path / 'no.pt')]) == 2
     assert 'cannot start: no prior weights at' in capsys.readouterr().err
     assert not (tmp_path / 'out' / 'Walker-v0').exists()  # nothing ran
 

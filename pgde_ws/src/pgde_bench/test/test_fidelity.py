@@ -108,7 +108,8 @@ def test_symmetric_bodies_under_symmetric_gaits_stay_nearly_put():
 def test_score_orders_better_figures_higher():
     good = {'rho_dx': 0.9, 'rho_best_gait': 0.9, 'scale': 1.0, 'end_agreement': 1.0}
     worse = {**good, 'scale': 0.5}
-    assert calibrate.score({'t': good}) > calibrate.score({'t': worse}) > calibrate.score({'t': {**worse, 'rho_dx': 0.2}})
+    worst = {**worse, 'rho_dx': 0.2}
+    assert calibrate.score({'t': good}) > calibrate.score({'t': worse}) > calibrate.score({'t': worst})
 
 
 def test_local_search_keeps_only_moves_that_gain(tmp_path, monkeypatch):
@@ -135,7 +136,8 @@ def test_local_search_keeps_only_moves_that_gain(tmp_path, monkeypatch):
     calibrate.main(['--search', 'local', '--start', str(out), '--workers', '1', '--out', str(again)])
     assert json.loads(again.read_text())['trials'] == result['trials']
     (tmp_path / 'bad.json').write_text('{"trials": [')
-    older_model = dict(result, best=dict(result['best'], physics=dict(best, spring_damping=0.5)))   # a constant no longer in the model
+    # a constant no longer in the model
+    older_model = dict(result, best=dict(result['best'], physics=dict(best, spring_damping=0.5)))
     (tmp_path / 'older.json').write_text(json.dumps(older_model))
     for bad in (['--start', str(tmp_path / 'bad.json')], ['--start', str(out), '--every', '2'],
                 ['--start', str(tmp_path / 'older.json')]):

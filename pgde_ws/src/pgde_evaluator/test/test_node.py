@@ -203,8 +203,9 @@ def test_side_by_side_found_by_type_ppo_cancels_mid_training_and_sigint_aborts_r
     assert 'Traceback' not in out, out
 
 
-@pytest.mark.parametrize('param, message', [('mode:=magic', "parameter mode is 'magic'"),
-                                            ('task:=pgde/Nowhere-v0', "parameter task: unknown task 'pgde/Nowhere-v0'")])
+@pytest.mark.parametrize('param, message', [
+    ('mode:=magic', "parameter mode is 'magic'"),
+    ('task:=pgde/Nowhere-v0', "parameter task: unknown task 'pgde/Nowhere-v0'")])
 def test_bad_parameter_stops_the_node_with_a_clear_message(ros_env, param, message):
     proc = start_evaluator(ros_env, '-p', param)
     out, _ = proc.communicate(timeout=WAIT_S)

@@ -349,7 +349,8 @@ class GeneratorClient:
 
     def _generate(self, run_id, generation, history, seen, count, seed, label_mode, binary_top_fraction,
                   use_confidence, use_guidance, shape, regressor_seed):
-        if not self.client.service_is_ready() and not self.client.wait_for_service(timeout_sec=min(5.0, self.timeout_s)):
+        if not (self.client.service_is_ready()
+                or self.client.wait_for_service(timeout_sec=min(5.0, self.timeout_s))):
             raise GeneratorError('no generate_offspring service on the graph')
         *earlier, (latest_bodies, latest_fitness) = history
         req = GenerateOffspring.Request(
@@ -358,7 +359,8 @@ class GeneratorClient:
             history_bodies=[body_to_msg(b) for bodies, _ in earlier for b in bodies],
             history_fitness=[float(f) for _, fits in earlier for f in fits],
             history_batch_sizes=[len(bodies) for bodies, _ in earlier],
-            seen=[Morphology(id=b) if isinstance(b, str) else body_to_msg(b) for b in seen], count=int(count), seed=int(seed) % 2 ** 63, height=int(shape[0]), width=int(shape[1]),
+            seen=[Morphology(id=b) if isinstance(b, str) else body_to_msg(b) for b in seen], count=int(count),
+            seed=int(seed) % 2 ** 63, height=int(shape[0]), width=int(shape[1]),
             label_mode=label_mode, binary_top_fraction=float(binary_top_fraction),
             use_confidence=bool(use_confidence), use_guidance=bool(use_guidance),
             regressor_seed=int(regressor_seed) % 2 ** 63)

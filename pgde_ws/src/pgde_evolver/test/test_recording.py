@@ -58,7 +58,8 @@ def test_bag_says_on_what_kind_of_cpu_it_was_recorded(recorded):
     # the last bits of a fitness depend on it (docs/evaluator.md, "Determinism")
     from pgde_evolver.loop import cpu_kind
     versions = read_run(recorded[0]).versions
-    assert versions['cpu'] == cpu_kind() and versions['cpu'].endswith('AVX-512') and len(versions['cpu']) > len('no AVX-512')
+    assert versions['cpu'] == cpu_kind() and versions['cpu'].endswith('AVX-512')
+    assert len(versions['cpu']) > len('no AVX-512')
 
 
 def test_bag_is_readable_by_rosbags(recorded):

@@ -186,7 +186,8 @@ class OffspringGenerator:
             if f.ndim != 1 or f.size != len(bodies):
                 raise GeneratorError(f'{which} has {len(bodies)} bodies but {f.size} fitness values')
             if not np.all(np.isfinite(f)):
-                raise GeneratorError(f'{which} has non-finite fitness at index {int(np.flatnonzero(~np.isfinite(f))[0])}')
+                first = int(np.flatnonzero(~np.isfinite(f))[0])
+                raise GeneratorError(f'{which} has non-finite fitness at index {first}')
             checked = []
             for j, b in enumerate(bodies):
                 try:
@@ -263,7 +264,8 @@ class OffspringGenerator:
                                  f'not {shape[0]}x{shape[1]}')
         batches = self._check_batches(history)
         seen_keys = self._seen_keys(seen, batches)
-        reg, loss = self.regressor_for(str(run_id), int(regressor_seed), batches, label_mode, float(binary_top_fraction))
+        reg, loss = self.regressor_for(str(run_id), int(regressor_seed), batches, label_mode,
+                                       float(binary_top_fraction))
 
         sample_seed = derive_seed('sample', int(seed))
         gen = torch.Generator().manual_seed(sample_seed)

@@ -24,7 +24,8 @@ ROS_ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_DOMAIN_ID': str(ra
 def client():
     saved = {k: os.environ.get(k) for k in ROS_ENV}
     os.environ.update(ROS_ENV)
-    pythonpath = os.pathsep.join([str(SRC / 'pgde_generator'), str(SRC / 'pgde_core'), os.environ.get('PYTHONPATH', '')])
+    pythonpath = os.pathsep.join([str(SRC / 'pgde_generator'), str(SRC / 'pgde_core'),
+                                  os.environ.get('PYTHONPATH', '')])
     proc = subprocess.Popen([sys.executable, '-m', 'pgde_generator.node'], env=dict(os.environ, PYTHONPATH=pythonpath),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     context = rclpy.Context()
