@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The test command: sets everything up (./setup.sh, idempotent) and runs the whole suite.
 #   ./run_tests.sh [pytest args...]
-# Long variants (soak, full fault suite, stability sweep) are opt-in: PGDE_LONG_TESTS=1 ./run_tests.sh
+#   ./run_tests.sh -m "not slow"      the fast loop: leaves out the tests that take over 20 s (pytest.ini)
+# Long variants (the soak test's 300 evaluations) are opt-in: PGDE_LONG_TESTS=1 ./run_tests.sh
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")"
 ./setup.sh

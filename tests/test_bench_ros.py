@@ -3,6 +3,8 @@ the runs of the in-process bench for the same seeds (same bodies, same fitness),
 
 import json
 
+import pytest
+
 from pgde_core.processes import wait_for
 from pgde_bench import bench
 from pgde_evolver.bag import read_run
@@ -33,6 +35,7 @@ def evaluations(out, method, seed):
         {r.evaluator for r in contents.evaluations}
 
 
+@pytest.mark.slow
 def test_bench_on_ros_evaluators_equals_the_in_process_bench(processes, tmp_path, capsys):
     preset = tmp_path / 'tiny.yaml'
     preset.write_text(TINY)

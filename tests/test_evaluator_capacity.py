@@ -44,6 +44,7 @@ def run_batch(node, action, capacity, cands):
     return [r.fitness for r in results], pool.evaluators[action]
 
 
+@pytest.mark.slow
 def test_capacity_three_gets_three_goals_at_once_with_the_results_of_capacity_one(ros_node, processes):
     cands = candidates(6)
     wide = start_evaluator(processes, 'wide', 3)
@@ -57,6 +58,7 @@ def test_capacity_three_gets_three_goals_at_once_with_the_results_of_capacity_on
     assert fitness_3 == fitness_1, 'the same evaluations in worker processes give the same fitness'
 
 
+@pytest.mark.slow
 def test_a_full_evaluator_rejects_the_goal_beyond_its_capacity(ros_node, processes):
     start_evaluator(processes, 'pair', 2)
     client = SafeActionClient(ros_node, EvaluateMorphology, '/pgde/pair/evaluate')
@@ -83,6 +85,7 @@ def test_a_capacity_below_one_stops_the_node_with_a_clear_message(processes, val
     assert 'max_concurrent_goals' in proc.output()
 
 
+@pytest.mark.slow
 def test_a_dead_worker_fails_its_goal_only_and_is_replaced(ros_node, processes):
     node = start_evaluator(processes, 'fragile', 2)
     client = SafeActionClient(ros_node, EvaluateMorphology, '/pgde/fragile/evaluate')

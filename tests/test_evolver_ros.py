@@ -49,6 +49,7 @@ def check_complete(topics, budget):
     return evaluations, gens
 
 
+@pytest.mark.slow
 def test_pgde_run_with_generator_and_two_evaluators(ros_node, processes, tmp_path):
     received = []
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -84,6 +85,7 @@ def test_pgde_run_with_generator_and_two_evaluators(ros_node, processes, tmp_pat
     assert local.fitness == list(gens[-1].population_fitness)
 
 
+@pytest.mark.slow
 def test_external_evaluator_and_replay(ros_node, processes, tmp_path):
     external(processes, 'my_evaluator')
     finish(start_evolver(processes, tmp_path, method='ga', budget=8, run_id='ext'))
@@ -109,6 +111,7 @@ def test_external_evaluator_and_replay(ros_node, processes, tmp_path):
     assert got[:len(gens)] == [g.index for g in gens]
 
 
+@pytest.mark.slow
 def test_killed_evaluator_mid_goal(processes, tmp_path):
     doomed = external(processes, 'doomed', delay=1.0)
     external(processes, 'survivor', delay=1.0)
@@ -125,6 +128,7 @@ def test_killed_evaluator_mid_goal(processes, tmp_path):
                        'goal re-sent to the other evaluator; run complete, 10 evaluations, each once')
 
 
+@pytest.mark.slow
 def test_killed_evolver_resumes_to_the_same_population(processes, tmp_path):
     from pgde_evolver.bag import BagError, read_run
     steady = external(processes, 'steady', delay=0.2)
@@ -160,6 +164,7 @@ def test_killed_evolver_resumes_to_the_same_population(processes, tmp_path):
                        'population identical to an uninterrupted run')
 
 
+@pytest.mark.slow
 def test_one_command_starts_and_stops_local_nodes(processes, tmp_path):
     """No evaluator or generator on the graph: the evolver starts its own, runs, reports, stops them."""
     import re

@@ -6,12 +6,15 @@ must complete with every evaluation done exactly once and a consistent bag.
 
 import signal
 
+import pytest
+
 from pgde_core.processes import wait_for
 
 from ros_testing import TESTS_DIR, read_bag_topics, record_reliability
 from test_evolver_ros import bag_of, check_complete, external, finish, start_evolver
 
 
+@pytest.mark.slow
 def test_paused_evaluator_is_routed_around(processes, tmp_path):
     paused = external(processes, 'paused', delay=1.0)
     external(processes, 'healthy', delay=1.0)
@@ -26,6 +29,7 @@ def test_paused_evaluator_is_routed_around(processes, tmp_path):
                        f'goal re-sent to another evaluator; run complete, {len(evaluations)} evaluations, each once')
 
 
+@pytest.mark.slow
 def test_generator_killed_mid_request_falls_back_to_mutation(processes, tmp_path):
     stalling = processes.python(str(TESTS_DIR / 'stalling_generator.py'), name='stalling')
     external(processes, 'worker', delay=0.05)

@@ -2,6 +2,7 @@
 requests to the generator; each gets a clear error and the node keeps serving good ones."""
 
 import numpy as np
+import pytest
 
 from pgde_core.ros_conversion import body_to_msg
 from pgde_core.processes import wait_for
@@ -37,6 +38,7 @@ def bad_goal(rng):
     return EvaluateMorphology.Goal(body=body_to_msg(GOOD_BODY), task='nonsense task id', train_steps=100)
 
 
+@pytest.mark.slow
 def test_evaluator_survives_malformed_goals(ros_node, processes):
     node = processes.start(ros2_run('pgde_evaluator', 'evaluator', '--ros-args', '-r', '__node:=fuzzed',
                                     '-p', 'mode:=open_loop'), 'fuzzed')
@@ -85,6 +87,7 @@ def bad_request(rng):
     return GenerateOffspring.Request(**base)
 
 
+@pytest.mark.slow
 def test_generator_survives_malformed_requests(ros_node, processes):
     node = processes.start(ros2_run('pgde_generator', 'generator'), 'generator')
     client = ros_node.create_client(GenerateOffspring, '/pgde/generate_offspring')

@@ -4,6 +4,7 @@ import threading
 import time
 
 import numpy as np
+import pytest
 
 from pgde_core import SPEED_BOT, body_hash
 from pgde_core.processes import wait_for
@@ -20,6 +21,7 @@ from ros_testing import TESTS_DIR
 BODY = np.array(SPEED_BOT, dtype=np.uint8)
 
 
+@pytest.mark.slow
 def test_topic_service_action_round_trip(ros_node, processes):
     peer = processes.python(str(TESTS_DIR / 'ros_peer.py'), name='peer')
 

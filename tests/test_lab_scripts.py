@@ -138,6 +138,7 @@ def test_gait_search_draws_periods_in_the_range_asked_and_the_pairs_are_compared
     assert -1.0 <= figures['rho_dx'] <= 1.0 and figures['scale_top'] > 0
 
 
+@pytest.mark.slow
 def test_evolved_in_evogym_recovers_the_fitted_gait_and_refits_the_bags_fitness(tmp_path, monkeypatch):
     # export repeats each run's evaluation with the run's own seed and refuses when the fitness differs
     # from the bag's; the gait it hands to EvoGym must redraw the fitted one exactly

@@ -135,6 +135,7 @@ def shared_memory_maps(pid):
         return [line.split()[-1] for line in maps if '/dev/shm/fastrtps' in line]
 
 
+@pytest.mark.slow
 def test_evaluators_on_another_host_give_the_run_of_one_host(two_hosts, processes, tmp_path):
     assert two_hosts.interfaces('workers') == sorted(['lo', two_hosts.links['workers']])
     assert two_hosts.interfaces('head') == sorted(['lo', two_hosts.links['head']])

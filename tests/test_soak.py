@@ -9,6 +9,7 @@ import os
 import threading
 
 import psutil
+import pytest
 
 from pgde_core.processes import stale_shm_files, wait_for
 from pgde_interfaces.msg import Evaluation, Generation
@@ -22,6 +23,7 @@ BUDGET = 300 if LONG else 60
 MAX_GROWTH_MB_PER_GENERATION = 3.0
 
 
+@pytest.mark.slow
 def test_soak_four_evaluators(ros_node, processes, tmp_path):
     stale_before = stale_shm_files()
     evaluations, generations, rss = [], [], []

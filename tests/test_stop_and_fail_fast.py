@@ -7,6 +7,8 @@ import signal
 import time
 from pathlib import Path
 
+import pytest
+
 from pgde_core.processes import wait_for
 
 from ros_testing import read_bag_topics, record_reliability, ros2_run, ros_args
@@ -45,6 +47,7 @@ def evaluators_on_graph(node):
             if 'pgde_interfaces/action/EvaluateMorphology' in types}
 
 
+@pytest.mark.slow
 def test_local_generator_that_exits_at_start_stops_the_evolver_at_once(processes, tmp_path):
     """A broken generator install (its package raises on import, first on the path the evolver's
     children inherit; the evolver itself never imports it) stands for any generator dying at start."""
@@ -65,6 +68,7 @@ def test_local_generator_that_exits_at_start_stops_the_evolver_at_once(processes
     assert 'fall back to mutation' not in out
 
 
+@pytest.mark.slow
 def test_task_no_evaluator_serves_stops_the_run_and_a_refusing_evaluator_is_routed_around(ros_node, processes,
                                                                                           tmp_path):
     from pgde_evolver.bag import read_run
@@ -93,6 +97,7 @@ def test_task_no_evaluator_serves_stops_the_run_and_a_refusing_evaluator_is_rout
                        'beside one that serves it, the refusing evaluator got no more goals')
 
 
+@pytest.mark.slow
 def test_sigint_after_the_first_generation_stops_cleanly_and_the_printed_command_resumes(processes, tmp_path):
     steady = external(processes, 'steady', delay=0.2)
     run = dict(method='ga', budget=20)

@@ -61,6 +61,7 @@ def is_png(path):
     return True
 
 
+@pytest.mark.slow
 def test_tiny_bench_writes_tables_plots_json_then_resumes_nothing(tiny, capsys):
     preset, out, weights = tiny
     code, lines = run_main(capsys, '--preset', preset, '--out', out, '--weights', weights, '--json')
@@ -130,6 +131,7 @@ def test_tiny_bench_writes_tables_plots_json_then_resumes_nothing(tiny, capsys):
     assert json.loads(lines[-1]) == summary
 
 
+@pytest.mark.slow
 def test_truncated_bag_is_resumed_to_the_same_run(tiny, capsys, tmp_path):
     preset, out, weights = tiny
     if not (out / 'Walker-v0' / 'ga' / 'seed0.mcap').exists():
@@ -263,6 +265,7 @@ def test_report_says_when_runs_of_two_simulators_are_mixed():
                                                    'Pusher-v0: 1 runs by sha256:bbbb; Walker-v0: 2 runs by sha256:aaaa')
 
 
+@pytest.mark.slow
 def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
     from pgde_bench import guidance_check
     from pgde_generator.generator import OffspringGenerator
@@ -299,6 +302,7 @@ def test_guidance_check_rebuilds_each_runs_regressor(tiny, capsys):
     assert 'unknown generator setting(s) nope' in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_guidance_check_allows_float_drift_only_for_runs_of_another_cpu(tiny, capsys, monkeypatch):
     from pgde_bench import guidance_check
     preset, out, weights = tiny
@@ -328,9 +332,11 @@ def test_guidance_check_allows_float_drift_only_for_runs_of_another_cpu(tiny, ca
         guidance_check.check_run(bag, drifted_by(0.1))  # other settings miss by more
 
 
-def test_guidance_pull_draws_guided_and_unguided_samples(tiny, monkeypatch):
+@pytest.mark.slow
+def test_guidance_pull_draws_guided_and_unguided_samples(tiny, capsys, monkeypatch):
     from pgde_bench import guidance_check
     preset, out, weights = tiny
+    run_main(capsys, '--preset', preset, '--out', out, '--weights', weights)  # finished already if run in order
     generators = functools.partial(runs.generator_for, str(weights))
     assert guidance_check.guidance_pull(out / 'Walker-v0' / 'ga' / 'seed0.mcap', generators, [30.0]) == []
     bag = out / 'Walker-v0' / 'pgde' / 'seed0.mcap'
@@ -559,6 +565,7 @@ def test_table_columns_come_from_the_preset_even_for_runs_shared_by_two_tables()
 
 
 @pytest.mark.parametrize('signum, to_group', [(signal.SIGINT, True), (signal.SIGTERM, False)], ids=['ctrl-c', 'kill'])
+@pytest.mark.slow
 def test_a_stop_signal_stops_the_bench_and_the_same_command_continues(tmp_path, signum, to_group):
     """SIGINT to the bench's process group (Ctrl-C in a terminal), or SIGTERM to the bench alone (`kill PID`),
     mid-bench: exit 128 + the signal with a message, finished runs kept, and the same command finishes the

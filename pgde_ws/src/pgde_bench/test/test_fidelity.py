@@ -58,7 +58,9 @@ def test_validation_part_is_every_body_3_mod_4():
     assert len(parts['calibration']) + len(parts['validation']) == 65
 
 
-@pytest.mark.parametrize('task', sorted(REF['tasks']))
+# BridgeWalker-v0 takes over 10 s (its bridge of many voxels), the others a second or two
+@pytest.mark.parametrize('task', [pytest.param(t, marks=pytest.mark.slow) if t == 'BridgeWalker-v0' else t
+                                  for t in sorted(REF['tasks'])])
 def test_start_positions_are_evogyms(task):
     # same placement and the same points: EvoGym gives two voxels that touch only at a corner a point
     # each there, so the centre of mass at step 0 agrees for every reference body
@@ -80,6 +82,7 @@ def test_voxels_touching_only_at_a_corner_get_a_point_each():
     assert not any({i, j} == set(s) for s in mesh.springs.tolist())   # ... not joined by a spring
 
 
+@pytest.mark.slow
 def test_ci_sized_fidelity_check():
     # on both of CI's cores; spawned, not forked: the test process may hold ROS threads
     with multiprocessing.get_context('spawn').Pool(2) as pool:

@@ -168,6 +168,7 @@ def test_second_goal_is_rejected_while_busy_and_cancel_is_prompt(cheap_node):
     assert after.result.evaluation.ok
 
 
+@pytest.mark.slow
 def test_side_by_side_found_by_type_ppo_cancels_mid_training_and_sigint_aborts_running_goal(ros_env, cheap_node):
     proc = start_evaluator(ros_env, '-r', '__node:=evaluator_b', '-p', 'feedback_period_s:=0.0')
     try:

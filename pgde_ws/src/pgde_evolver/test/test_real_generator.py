@@ -8,6 +8,7 @@ from pgde_evolver.config import EvolutionConfig
 from pgde_evolver.loop import run_evolution
 
 
+@pytest.mark.slow
 def test_pgde_run_with_the_real_generator(fakes):
     generator_module = pytest.importorskip('pgde_generator.generator')
     try:

@@ -85,6 +85,7 @@ def make_request(**over):
     return req
 
 
+@pytest.mark.slow
 def test_service_returns_valid_new_bodies_deterministically(client):
     resp = client(make_request())
     assert resp.ok, resp.error
