@@ -2,12 +2,12 @@
 requests to the generator; each gets a clear error and the node keeps serving good ones."""
 
 import numpy as np
+import pytest
 
 from pgde_core.ros_conversion import body_to_msg
 from pgde_core.processes import wait_for
 from pgde_evolver.ros_clients import SafeActionClient
 from pgde_interfaces.action import EvaluateMorphology
-from pgde_interfaces.msg import Morphology
 from pgde_interfaces.srv import GenerateOffspring
 
 from fuzz_inputs import GOOD_BODY, bad_body, bad_fitness
@@ -38,6 +38,7 @@ def bad_goal(rng):
     return EvaluateMorphology.Goal(body=body_to_msg(GOOD_BODY), task='nonsense task id', train_steps=100)
 
 
+@pytest.mark.slow
 def test_evaluator_survives_malformed_goals(ros_node, processes):
     node = processes.start(ros2_run('pgde_evaluator', 'evaluator', '--ros-args', '-r', '__node:=fuzzed',
                                     '-p', 'mode:=open_loop'), 'fuzzed')
@@ -59,7 +60,8 @@ def test_evaluator_survives_malformed_goals(ros_node, processes):
     kinds = {e.split(':')[0] for e in errors}
     assert any('task' in e for e in errors) and any('invalid body' in e for e in errors), kinds
     record_reliability('bad input', f'{N_FUZZ} malformed goals to an evaluator (bad sizes, unknown voxel values, '
-                       'disconnected, no actuator, unknown tasks)', f'{N_FUZZ}/{N_FUZZ} clear errors, node kept serving')
+                       'disconnected, no actuator, unknown tasks)',
+                       f'{N_FUZZ}/{N_FUZZ} clear errors, node kept serving')
 
 
 def bad_request(rng):
@@ -85,6 +87,7 @@ def bad_request(rng):
     return GenerateOffspring.Request(**base)
 
 
+@pytest.mark.slow
 def test_generator_survives_malformed_requests(ros_node, processes):
     node = processes.start(ros2_run('pgde_generator', 'generator'), 'generator')
     client = ros_node.create_client(GenerateOffspring, '/pgde/generate_offspring')
