@@ -41,7 +41,8 @@ speed_bot is EvoGym's speed_bot.json body as the PGDE project defines it (pgde_c
 types 0 empty, 1 rigid, 2 soft, 3 horizontal, 4 vertical actuator); it is copied below, not imported.
 
 ``--jax-max-triples N`` sizes jax-evogym's collision-triple buffers to N slots instead of its default 131072
-(not the library's default; shows what the fixed buffer costs).  ``--check-steps N`` also steps both peers N env steps from reset under one random action sequence and compares
+(not the library's default; shows what the fixed buffer costs).  ``--check-steps N`` also steps both peers N env
+steps from reset under one random action sequence and compares
 the robot's mean point (in voxels) step by step: how close jax-evogym's physics is to EvoGym's on this body.
 
 If a peer cannot be run, its entry in the output holds the error (the subprocess's exit status and the tail of
@@ -129,7 +130,8 @@ for batch in job['batches']:
 from importlib.metadata import version
 print(json.dumps(dict(version=version('evogym'), gymnasium=version('gymnasium'), numpy=np.__version__,
                       n_actuators=int(n_act), substeps_per_env_step=30, substep_dt=1e-4,
-                      substeps_source='simulator_cpp Sim.cpp physics_updates_per_step = 30; Environment.cpp step_rk4(0.0001)',
+                      substeps_source='simulator_cpp Sim.cpp physics_updates_per_step = 30; '
+                                      'Environment.cpp step_rk4(0.0001)',
                       results=results)))
 '''
 

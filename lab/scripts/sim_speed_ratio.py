@@ -25,7 +25,8 @@ from pgde_evaluator import bench_sim, sim
 from pgde_evaluator.terrain import load_world
 
 PACKAGE_PATH = 'pgde_ws/src/pgde_evaluator/pgde_evaluator'
-SIM_MODULES = ('sim.py', 'kernels.py')      # sim.py and what it imports from its package (kernels since 45a9222)
+# sim.py and what it imports from its package (kernels since 45a9222, chipmunk_io since the batched worlds)
+SIM_MODULES = ('sim.py', 'kernels.py', 'chipmunk_io.py')
 
 
 def load_sim_at(rev: str):

@@ -48,9 +48,7 @@ WARM_UP_STEPS = 512
 ProgressFn = Callable[[int, int, float], None]
 # Modules of this package that only measure or show the simulator: no fitness depends on them.
 # Everything else (sim, tasks, terrain, episodes, the controllers' fitting) is in the fingerprint.
-NOT_FITNESS_MODULES = ('bench_fidelity.py', 'bench_open_loop.py', 'bench_ppo.py', 'bench_sim.py', 'calibrate.py',
-                       'evaluate.py',
-                       'fidelity.py', 'node.py', 'render.py')
+NOT_FITNESS_MODULES = ('bench_open_loop.py', 'bench_ppo.py', 'bench_sim.py', 'evaluate.py', 'node.py', 'render.py')
 
 
 def simulator_fingerprint() -> str:

@@ -10,9 +10,10 @@ Sums run in a fixed order (edge by edge, pair by pair), so a result does not dep
 Each runs once over all the worlds of a batch (sim.WorldBatch): ``block`` (or ``state``) is the batch's state
 array, x, y, vx, vy of every body of every world, changed in place, and every index is a row of it; worlds
 share no row, and each world's items are taken in the order they would be alone, so that a world's result does
-not depend on the batch it is in.  ``row_world`` maps a row to its world, and ``changed`` (one flag per world)
-is set where a rule changed a world's state (the batch writes back only those).  A voxel's corners are clockwise, edge k runs from corner k to corner k + 1, and
-"inwards" of a point and an edge is (point - start) x edge, > 0 when the point is on the voxel's side.
+not depend on the batch it is in. ``row_world`` maps a row to its world, and ``changed`` (one flag per world)
+is set where a rule changed a world's state (the batch writes back only those). A voxel's corners are
+clockwise, edge k runs from corner k to corner k + 1, and "inwards" of a point and an edge is (point - start)
+x edge, > 0 when the point is on the voxel's side.
 """
 
 import numba

@@ -64,7 +64,8 @@ class TaskBatch:
         robot = self.worlds[0].robot
         self.n_points, self.n_actuators = len(robot.mesh.points), self.worlds[0].n_actuators
         self._robot_rows = self.batch.first[:, None] + robot.sl.start + np.arange(self.n_points)   # (K, P)
-        self.np_random = list(np_random) if np_random is not None else [np.random.default_rng() for _ in range(n_worlds)]
+        self.np_random = (list(np_random) if np_random is not None
+                          else [np.random.default_rng() for _ in range(n_worlds)])
         if len(self.np_random) != n_worlds:
             raise ValueError(f'{len(self.np_random)} generators for {n_worlds} worlds')
         p0 = self.worlds[0].pos0[robot.sl]
