@@ -1,17 +1,13 @@
-"""The bench's progress lines: how long a run took, and how long the bench has left."""
+"""The bench's progress lines: how long a run took (the evolver's own H:MM:SS), and how long the bench has left."""
 
 from __future__ import annotations
 
 import math
 from typing import Sequence
 
+from pgde_evolver.loop import fmt_duration
 
-def fmt_duration(seconds: float) -> str:
-    """H:MM:SS, or '?' for a time not known (NaN)."""
-    if not math.isfinite(seconds):
-        return '?'
-    seconds = int(round(seconds))
-    return f'{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}'
+__all__ = ['eta_seconds', 'fmt_duration']
 
 
 def eta_seconds(finished: Sequence[dict], evaluations_left: Sequence[int], workers: int) -> float:

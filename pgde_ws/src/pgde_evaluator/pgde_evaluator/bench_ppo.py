@@ -78,7 +78,8 @@ def main(argv=None) -> int:
                              stochastic_return=stochastic_return(out.controller, body, seed)))
             if not args.json:
                 r = runs[-1]
-                print(f'seed {seed} {way:8s}: fitness {r["fitness"]:.6f} (stochastic policy {r["stochastic_return"]:.3f})  '
+                print(f'seed {seed} {way:8s}: fitness {r["fitness"]:.6f} '
+                      f'(stochastic policy {r["stochastic_return"]:.3f})  '
                       f'{r["wall_s"]:.1f} s (CPU {r["cpu_s"]:.1f} s) = simulation {r["sim_s"]:.1f} s + learning '
                       f'{r["learn_s"]:.1f} s  ({r["env_steps"]} env steps)', flush=True)
     mean = {way: {k: float(np.mean([r[k] for r in runs if r['way'] == way]))
@@ -99,7 +100,8 @@ def main(argv=None) -> int:
     else:
         for way in WAYS:
             m = mean[way]
-            print(f'{way:8s} mean over {len(args.seeds)} seeds: {m["wall_s"]:.1f} s per evaluation (CPU {m["cpu_s"]:.1f} s; '
+            print(f'{way:8s} mean over {len(args.seeds)} seeds: {m["wall_s"]:.1f} s per evaluation '
+                  f'(CPU {m["cpu_s"]:.1f} s; '
                   f'simulation {m["sim_s"]:.1f} s, learning {m["learn_s"]:.1f} s); fitness {m["fitness"]:.3f} '
                   f'(sd {spread[way]:.3f}; stochastic policy {m["stochastic_return"]:.3f})')
         print(f'batched over per-env: {report["speedup_cpu"]:.2f}x faster (CPU), {report["speedup_wall"]:.2f}x (wall); '

@@ -6,13 +6,15 @@
 
 With --batch: env steps/s of K worlds of one body stepped as one batch (tasks.TaskBatch: observations,
 rewards, terminations; a world whose episode ends starts again), for speed_bot and the full mixed 5x5 on
-Walker-v0 and on BridgeWalker-v0, each batch size's ratio to batch 1 (measured in the same run), and how much
-of the time is Chipmunk's own step (``cpSpaceStep``, timed in a second, instrumented run): the limit of any
-design on pymunk.  ``x chipmunk`` is the time per env step over Chipmunk's alone.
+Walker-v0 and on BridgeWalker-v0, each batch size's ratio to batch 1 (measured in the same run, the sizes
+alternating), and how much of the time is Chipmunk's own step (``cpSpaceStep``, timed in a second, instrumented
+run): the limit of any design on pymunk.  ``x chipmunk`` is the time per env step over Chipmunk's alone, so a
+batch is at most batch 1's ``x chipmunk`` times faster than batch 1.
 
 Each figure is the median of ``--runs`` runs of ``--steps`` env steps through ``gymnasium.make`` (the
 wrappers PPO sees; resets at episode ends included), actions drawn beforehand so that only the env is
-timed.  Time is this process's CPU time (one thread), so figures from a shared machine stay comparable.  With --json the last line
+timed.  Time is this process's CPU time (one thread), so figures from a shared machine stay comparable.  With --json
+the last line
 is one JSON object: {"<task>": steps/s of the full mixed 5x5 body, "<task>/<body>": steps/s, ...,
 "substeps": physics substeps per env step}.
 """
@@ -93,28 +95,31 @@ def batch_steps_per_second(task: str, body: np.ndarray, n_worlds: int, steps: in
 
 
 def batch_table(sizes, runs: int, steps: int) -> dict:
-    """bench_sim --batch: steps/s per batch size and case, ratios to batch 1, Chipmunk's share."""
+    """bench_sim --batch: steps/s per batch size and case, ratios to the first size, Chipmunk's share.  The sizes
+    alternate within each of the ``runs`` rounds, so that a change of the machine's speed meets them all alike;
+    each figure is the median over the rounds."""
     out = {}
-    print(f'median of {runs} runs of ~{steps} env steps; ratio to batch 1; x chipmunk = time per env step over '
-          f'Chipmunk\'s step alone')
+    print(f'median of {runs} rounds of ~{steps} env steps, the batch sizes alternating; ratio to batch {sizes[0]}; '
+          f'chipmunk = share of the time in Chipmunk\'s step (an instrumented run); x chipmunk = 1 / that share')
     print(f'{"task/body":30s} {"batch":>6s} {"steps/s":>9s} {"ratio":>6s} {"chipmunk":>9s} {"x chipmunk":>10s}')
     for task, name in BATCH_CASES:
         body = BODIES[name]
         batch_steps_per_second(task, body, 2, 20)          # warm-up: the kernels compiled or loaded, caches filled
-        base = None
+        sps, share = {k: [] for k in sizes}, {k: [] for k in sizes}
+        for r in range(runs):
+            for k in sizes:
+                sps[k].append(batch_steps_per_second(task, body, k, steps, seed=r))
+                clock = [0.0]
+                t0 = time.process_time()
+                batch_steps_per_second(task, body, k, steps, seed=r, chipmunk_clock=clock)
+                share[k].append(clock[0] / (time.process_time() - t0))
+        base = statistics.median(sps[sizes[0]])
         for k in sizes:
-            sps = statistics.median(batch_steps_per_second(task, body, k, steps, seed=r) for r in range(runs))
-            clock = [0.0]
-            t0 = time.process_time()
-            instrumented_steps = max(1, steps // k) * k
-            batch_steps_per_second(task, body, k, steps, chipmunk_clock=clock)
-            share = clock[0] / (time.process_time() - t0)
-            chipmunk_per_step = clock[0] / instrumented_steps
-            base = sps if base is None else base
-            row = dict(steps_per_s=round(sps), ratio=round(sps / base, 2), chipmunk_share=round(share, 3),
-                       over_chipmunk=round(1.0 / (sps * chipmunk_per_step), 2))
+            rate, part = statistics.median(sps[k]), statistics.median(share[k])
+            row = dict(steps_per_s=round(rate), ratio=round(rate / base, 2), chipmunk_share=round(part, 3),
+                       over_chipmunk=round(1.0 / part, 2))
             out[f'{task}/{name}/batch{k}'] = row
-            print(f'{task + "/" + name:30s} {k:6d} {sps:9.0f} {row["ratio"]:6.2f} {share:9.1%} '
+            print(f'{task + "/" + name:30s} {k:6d} {rate:9.0f} {row["ratio"]:6.2f} {part:9.1%} '
                   f'{row["over_chipmunk"]:10.2f}', flush=True)
     return out
 

@@ -84,8 +84,8 @@ FLOOR_FRICTION = 2.0
 # step (a quarter voxel more: 8 m/s for 3 ms, ``STEP_TRAVEL``).  SelfContact tests only the nearer pairs.
 STEP_TRAVEL = 0.025
 SELF_CONTACT_REACH = 0.1 + STEP_TRAVEL
-# EvoGym's penalty contact (docs/simulator.md, "EvoGym's physics"), for a terrain corner inside a robot voxel: a force of
-# CORNER_STIFFNESS x (CORNER_OFFSET + depth) on the voxel's edge, less CORNER_DAMPING x the edge's speed away
+# EvoGym's penalty contact (docs/simulator.md, "EvoGym's physics"), for a terrain corner inside a robot voxel: a
+# force of CORNER_STIFFNESS x (CORNER_OFFSET + depth) on the voxel's edge, less CORNER_DAMPING x the edge's speed away
 # from the corner, never pulling, half on each end (TerrainCorners).  EvoGym's constants, no fitted one: it
 # builds up with depth over substeps where a push out at once with the velocity reversed stalled voxels that
 # slide over a corner (docs/simulator.md).  Stable at our substep: omega x dt = sqrt(2.1e6 / 2) x 5e-4 = 0.5.
@@ -101,15 +101,19 @@ GROUP_ROWS = 512
 class Physics:
     """The free constants of the model, chosen on the calibration part of EvoGym's reference
     (docs/simulator.md: how, what each did to the agreement, and what ``calibrate`` found)."""
-    substeps: int = 6               # Chipmunk steps per env step (EvoGym: 30 RK4 steps of 1e-4 s); calibrate's score 0.677 / 0.679 / 0.685 / 0.690 at 3 / 4 / 5 / 6; 7 leaves speed_bot under 1.2x bench_sim's target
+    # Chipmunk steps per env step (EvoGym: 30 RK4 steps of 1e-4 s); calibrate's score 0.677 / 0.679 / 0.685 / 0.690 at
+    # 3 / 4 / 5 / 6; 7 leaves speed_bot under 1.2x bench_sim's target
+    substeps: int = 6
     iterations: int = 8             # solver iterations: fewer let the sequential solver push symmetric bodies sideways
     k_soft: float = 3.0e5           # soft edge stiffness: EvoGym's 5e7 x 0.006, the share that pulls to the goal
     relax_time: float = 0.009       # s: a spring's gap closes with this time; EvoGym's rest-length reset gives ~9 ms
     friction: float = 0.0333        # a point's friction coefficient at rest (calibrate --search local: 0.05 / 1.5) ...
     friction_per_speed: float = 0.1  # ... plus this times its speed (s per unit): EvoGym's contact drag is viscous
-    point_radius: float = 0.005     # a point's contact radius on terrain and objects: small, as EvoGym's corners are sharp
+    point_radius: float = 0.005     # a point's contact radius on terrain and objects: small, as EvoGym's corners are
+    #                                 sharp
     contact_slop: float = 0.0002    # overlap left uncorrected (Chipmunk's slop): points rest this far inside terrain
-    contact_restitution: float = 0.5  # normal velocity kept, reversed, where a robot point is pushed out of its own voxel
+    contact_restitution: float = 0.5  # normal velocity kept, reversed, where a robot point is pushed out of its own
+    #                                   voxel
 
 
 PHYSICS = Physics()
@@ -278,7 +282,8 @@ class EdgeLimits:
             low.append(rest * (1 - limit))
             high.append(rest * (1 + limit))
             share.append(0.5 * np.where(rigid, 1.0, LIMIT_CORRECTION))
-        self.ends, self.fixed, self.low, self.high, self.half_share = map(np.concatenate, (ends, fixed, low, high, share))
+        self.ends, self.fixed, self.low, self.high, self.half_share = map(np.concatenate,
+                                                                          (ends, fixed, low, high, share))
         # a row for every body, not only the meshes': LimitFriction looks up any contact's bodies here
         self.moves, self._count = np.zeros((n_rows, 2)), np.zeros(n_rows)      # the last pass's moves; scratch
 
@@ -464,7 +469,8 @@ def convex_corners(boxes) -> tuple:
     def corners_of(cells):
         return [((cx + dx, cy + dy), (1 - 2 * dx, 1 - 2 * dy)) for cx, cy in cells for dx in (0, 1) for dy in (0, 1)]
     cells = {(cx, cy) for x0, y0, x1, y1 in boxes
-             for cx in range(round(x0 / VOXEL), round(x1 / VOXEL)) for cy in range(round(y0 / VOXEL), round(y1 / VOXEL))}
+             for cx in range(round(x0 / VOXEL), round(x1 / VOXEL))
+             for cy in range(round(y0 / VOXEL), round(y1 / VOXEL))}
     touching = {}                         # grid corner -> directions towards the terrain voxels it touches
     for corner, towards in corners_of(cells):
         touching.setdefault(corner, []).append(towards)
@@ -505,7 +511,8 @@ class ObjectSurface:
         self.on_anchor = pinned[self.carrier]
         self.setback = point_radius + SURFACE_RADIUS
         self.shapes = []
-        for carrier, on_anchor, (start, end) in zip(self.carrier.tolist(), self.on_anchor.tolist(), self._ends(mesh.points)):
+        ends = self._ends(mesh.points)
+        for carrier, on_anchor, (start, end) in zip(self.carrier.tolist(), self.on_anchor.tolist(), ends):
             seg = pymunk.Segment(anchor if on_anchor else bodies[carrier], start, end, SURFACE_RADIUS)
             seg.friction = 1.0                                  # as terrain: the robot point's friction decides
             seg.filter = pymunk.ShapeFilter(categories=CAT_OBJECT_SURFACE, mask=CAT_POINTS)

@@ -104,6 +104,7 @@ EVALUATE_ONCE = ("from pgde_evaluator.evaluation import evaluate_body; "
                  "print(evaluate_body(body, 'pgde/Pusher-v0', 'open_loop', 1_500, seed=1826343486).fitness.hex())")
 
 
+@pytest.mark.slow
 def test_the_fitness_does_not_depend_on_the_cpus_vector_kernels():
     # OpenBLAS and numpy pick their kernels by CPU (AVX-512 hosts take other rounding paths, numpy issue
     # 23523); the evaluator uses neither BLAS nor numpy's transcendental vector loops where a fitness

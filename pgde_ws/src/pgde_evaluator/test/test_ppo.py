@@ -15,6 +15,7 @@ ROLLOUT = ppo.N_ENVS * ppo.PPO_KWARGS['n_steps']  # env steps per PPO update
 LEARNING_STEPS, LEARNING_MARGIN = 40 * ROLLOUT, 0.5
 
 
+@pytest.mark.slow
 def test_speed_bot_learns_to_walk_well_above_random():
     trained = evaluate_body(SPEED_BOT, WALKER, 'ppo', LEARNING_STEPS, seed=0)
     random = random_policy_return(SPEED_BOT, WALKER, seed=0)

@@ -292,7 +292,8 @@ def test_convex_corners_are_the_grid_corners_touching_one_terrain_voxel():
     each corner comes with the far ends of its two terrain edges.  Those on the ground plane, (0, 0) and
     (3, 0), are flush with it and left out."""
     at, ends = sim.convex_corners([(0.0, 0.0, 0.3, 0.1), (0.2, 0.1, 0.5, 0.2)])
-    corners = dict(zip(map(tuple, np.rint(at / sim.VOXEL).astype(int).tolist()), np.rint(ends / sim.VOXEL).astype(int).tolist()))
+    corners = dict(zip(map(tuple, np.rint(at / sim.VOXEL).astype(int).tolist()),
+                       np.rint(ends / sim.VOXEL).astype(int).tolist()))
     assert set(corners) == {(0, 1), (2, 2), (5, 1), (5, 2)}
     assert corners[(2, 2)] == [[3, 2], [2, 1]]              # the upper step's top-left: right and down
     at, ends = sim.convex_corners([])

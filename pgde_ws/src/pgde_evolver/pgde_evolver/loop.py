@@ -260,7 +260,8 @@ def _cpuinfo() -> List[str]:
         return []
 
 
-def _fmt_duration(seconds: float) -> str:
+def fmt_duration(seconds: float) -> str:
+    """H:MM:SS, or '?' for a time not known (NaN)."""
     if not math.isfinite(seconds):
         return '?'
     seconds = int(round(seconds))
@@ -270,8 +271,8 @@ def _fmt_duration(seconds: float) -> str:
 def progress_line(summary: GenerationSummary, eta_s: float) -> str:
     return (f'gen {summary.index:3d} | evals {summary.evaluations_used:4d}/{summary.budget} | '
             f'best {summary.best_fitness:9.4f} | mean {summary.mean_fitness:9.4f} | p_m {p_m_text(summary.p_m)} | '
-            f'N_m/N_d {summary.n_m}/{summary.n_d} | {_fmt_duration(summary.wall_time_s)} | '
-            f'ETA {_fmt_duration(eta_s)}' + (f' | {summary.note}' if summary.note else ''))
+            f'N_m/N_d {summary.n_m}/{summary.n_d} | {fmt_duration(summary.wall_time_s)} | '
+            f'ETA {fmt_duration(eta_s)}' + (f' | {summary.note}' if summary.note else ''))
 
 
 def final_report(result: RunResult, config: EvolutionConfig) -> str:
