@@ -99,17 +99,20 @@ class ContactRows:
         self._data.floatArray, self._data.intArray = self._floats, self._ints
         self._float_rows = _BufferRows(self._floats, 4, np.float64)
         self._int_rows = _BufferRows(self._ints, 2, np.int64)
+        self._starts = np.zeros(1, dtype=np.int64)          # where each space's contacts start, then the end
 
     def read(self, spaces: list) -> tuple:
         """(ids (C, 2), impulses and normals (C, 4), starts): the contacts of ``spaces`` (Chipmunk space pointers),
         those of space k from row ``starts[k]`` to ``starts[k + 1]``."""
         ints, each, get, data = self._ints, _cp.cpSpaceEachCachedArbiter, self._get, self._data
         self._floats.num = ints.num = 0
-        starts = [0]
-        for space in spaces:
+        if len(self._starts) < len(spaces) + 1:
+            self._starts = np.zeros(len(spaces) + 1, dtype=np.int64)
+        starts = self._starts
+        for k, space in enumerate(spaces, 1):
             each(space, get, data)
-            starts.append(ints.num >> 1)
-        return self._int_rows(), self._float_rows(), np.array(starts, dtype=np.int64)
+            starts[k] = ints.num >> 1
+        return self._int_rows(), self._float_rows(), starts[:len(spaces) + 1]
 
 
 class _BufferRows:

@@ -844,17 +844,21 @@ class _WorldGroup:
                 soft.surface.follow(world.mesh_points(soft))
         spaces, io, dt, space_step = self._spaces, self._io, self._substep_dt, chipmunk_io.space_step
         limits, contacts, limit_friction = self._limits, self._contacts, self._limit_friction
+        alone = len(spaces) == 1         # then the rules' own answers say which worlds they changed
         for _ in range(physics.substeps):
             for space in spaces:
                 space_step(space, dt)
             io.read(spaces)
             changed.fill(False)
-            if limits.apply(rows, row_world, changed):
-                limit_friction.apply(rows, limits.moves, *contacts.read([spaces[k] for k in _flagged(changed)]))
-            self._self_contact.apply(rows, row_world, changed)
-            self._terrain_corners.apply(rows, row_world, changed)
-            for k in _flagged(changed):
-                io.write(spaces[k], self._first_rows[k])
+            moved = limits.apply(rows, row_world, changed)
+            if moved:
+                limit_friction.apply(rows, limits.moves,
+                                     *contacts.read(spaces if alone else [spaces[k] for k in _flagged(changed)]))
+            moved |= self._self_contact.apply(rows, row_world, changed)
+            moved |= self._terrain_corners.apply(rows, row_world, changed)
+            if moved:
+                for k in ((0,) if alone else _flagged(changed)):
+                    io.write(spaces[k], self._first_rows[k])
         out[:] = rows                     # a copy: the next step's reads overwrite ``rows``
         self.state = out
         for world in self.worlds:
@@ -901,15 +905,13 @@ class WorldBatch:
                 start, rows = k, 0
             rows += world.n_rows
         self._spans.append((start, len(worlds)))
+        self._row_spans = [(int(self.first[lo]), int(self.first[hi]) if hi < len(worlds) else self._n_rows)
+                           for lo, hi in self._spans]
         self.state = np.zeros((self._n_rows, 4))
-        self._groups = [_WorldGroup(worlds[lo:hi], self._group_rows(self.state, lo, hi)) for lo, hi in self._spans]
+        self._groups = [_WorldGroup(worlds[lo:hi], self.state[a:b]) for (lo, hi), (a, b) in
+                        zip(self._spans, self._row_spans)]
         for world in worlds:
             world.batch = self
-
-    def _group_rows(self, state: np.ndarray, lo: int, hi: int) -> np.ndarray:
-        """The rows of worlds ``lo`` to ``hi`` of ``state``."""
-        stop = self.first[hi] if hi < len(self.worlds) else self._n_rows
-        return state[self.first[lo]:stop]
 
     def _group_of(self, k: int) -> tuple:
         """(group, index in it) of world ``k``."""
@@ -924,8 +926,8 @@ class WorldBatch:
         if len(actions) != len(self.worlds):
             raise ValueError(f'{len(actions)} actions for {len(self.worlds)} worlds')
         state = np.empty((self._n_rows, 4))
-        for group, (lo, hi) in zip(self._groups, self._spans):
-            group.step(actions[lo:hi], self._group_rows(state, lo, hi))
+        for group, (lo, hi), (a, b) in zip(self._groups, self._spans, self._row_spans):
+            group.step(actions[lo:hi], state[a:b])
         self.state = state
 
     def replace(self, k: int, world: World) -> None:
