@@ -606,3 +606,24 @@ def test_a_stop_signal_stops_the_bench_and_the_same_command_continues(tmp_path, 
             bags = [read_run(d / 'Walker-v0' / method / f'seed{seed}.mcap') for d in (out, tmp_path / 'whole')]
             assert [[(r.candidate.id, r.fitness) for r in s.offspring] for s in bags[0].summaries] == \
                 [[(r.candidate.id, r.fitness) for r in s.offspring] for s in bags[1].summaries], (method, seed)
+
+
+def test_a_method_without_a_ratio_records_no_p_m_and_old_bags_read_as_before(tmp_path):
+    """A random-search run's record carries p_m NaN (no ratio; the report draws p_m of adaptive runs only), and a
+    committed bag of before that change reads its 0.0 as it was."""
+    from pgde_evolver.loop import EvalResult, run_evolution
+    from pgde_evolver.recording import BagRecorder
+
+    def evaluate(candidates, on_result=None):
+        out = [EvalResult(c, float((np.asarray(c.body) == 3).sum()), True, evaluator='stub', wall_time_s=0.01,
+                          env_steps=100) for c in candidates]
+        for result in out if on_result is not None else ():
+            on_result(result)
+        return out
+    path = tmp_path / 'random.mcap'
+    with BagRecorder(path) as rec:
+        run_evolution(EvolutionConfig(method='random', budget=30, seed=1, run_id='rnd'), evaluate, None,
+                      observers=[rec], progress=None)
+    assert records.record_of(path).p_m and all(math.isnan(p) for p in records.record_of(path).p_m)
+    old = Path(__file__).resolve().parents[4] / 'lab/results/bench-standard/bags/Pusher-v0/random/seed0.mcap'
+    assert records.record_of(old).p_m and all(p == 0.0 for p in records.record_of(old).p_m)

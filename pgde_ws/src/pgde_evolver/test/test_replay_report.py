@@ -12,7 +12,7 @@ from pgde_evolver.recording import BagRecorder
 
 PARAMS_DIR = Path(__file__).resolve().parents[1] / 'params'
 # A random-search run recorded before methods without a ratio recorded p_m as NaN (it has 0.0).
-OLD_RANDOM_BAG = Path(__file__).resolve().parents[4] / 'docs/results/bench-standard/bags/Pusher-v0/random/seed0.mcap'
+OLD_RANDOM_BAG = Path(__file__).resolve().parents[4] / 'lab/results/bench-standard/bags/Pusher-v0/random/seed0.mcap'
 
 
 @pytest.fixture(scope='module')
@@ -52,7 +52,6 @@ def test_report_writes_pictures(bag, tmp_path, capsys):
 
 
 def test_a_method_without_a_ratio_reads_as_none_and_old_bags_as_before(tmp_path, fakes, capsys):
-    from pgde_evolver.bench_report import record_of
     path = tmp_path / 'random.mcap'
     with BagRecorder(path) as rec:
         run_evolution(EvolutionConfig(method='random', budget=30, seed=1, run_id='rnd'), fakes.Evaluator().evaluate,
@@ -62,7 +61,6 @@ def test_a_method_without_a_ratio_reads_as_none_and_old_bags_as_before(tmp_path,
     assert len(rows) == 3 and all(row.split()[5:8] == ['none', '0', '0'] for row in rows)  # p_m N_m N_d
     assert report.main([str(path), '--out', str(tmp_path / 'report'), '--gif-mode', 'none']) == 0
     assert (tmp_path / 'report' / 'ratio.png').read_bytes()[:4] == b'\x89PNG'
-    assert all(p != p for p in record_of(path).p_m)  # NaN: the bench draws p_m of adaptive runs only
     capsys.readouterr()
     assert replay.main([str(OLD_RANDOM_BAG), '--summary']) == 0
     old = capsys.readouterr().out.splitlines()[2:]
